@@ -1,0 +1,34 @@
+# libquadgrasp: the planner library, one stage per folder under src/ (DESIGN.md section 3).
+add_library(quadgrasp SHARED
+  src/mesh/mesh.cpp
+  src/quadric/moments.cpp
+  src/quadric/fit.cpp
+  src/quadric/classify.cpp
+  src/clustering/cluster.cpp
+  src/clustering/approximate.cpp
+)
+target_include_directories(quadgrasp PUBLIC $<BUILD_INTERFACE:${CMAKE_CURRENT_SOURCE_DIR}/src>)
+target_link_libraries(quadgrasp PUBLIC Eigen3::Eigen PRIVATE assimp::assimp)
+target_compile_options(quadgrasp PRIVATE ${QG_WARNINGS})
+set_target_properties(quadgrasp PROPERTIES VERSION ${PROJECT_VERSION} SOVERSION 0)
+
+# Analytic test shapes for the unit tests and the benchmark (not installed).
+add_library(quadgrasp_testing STATIC src/testing/shapes.cpp)
+target_link_libraries(quadgrasp_testing PUBLIC quadgrasp)
+target_compile_options(quadgrasp_testing PRIVATE ${QG_WARNINGS})
+
+# Unit tests live beside each stage: src/<stage>/test/<name>_test.cpp.
+function(qg_unit_test name src)
+  add_executable(${name} ${src})
+  target_link_libraries(${name} PRIVATE quadgrasp quadgrasp_testing GTest::gtest_main)
+  target_compile_options(${name} PRIVATE ${QG_WARNINGS})
+  target_compile_definitions(${name} PRIVATE QG_SOURCE_DIR="${PROJECT_SOURCE_DIR}")
+  add_test(NAME ${name} COMMAND ${name})
+endfunction()
+
+qg_unit_test(mesh_test src/mesh/test/mesh_test.cpp)
+qg_unit_test(fit_test src/quadric/test/fit_test.cpp)
+qg_unit_test(classify_test src/quadric/test/classify_test.cpp)
+qg_unit_test(cluster_test src/clustering/test/cluster_test.cpp)
+
+add_subdirectory(tools)

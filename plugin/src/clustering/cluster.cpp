@@ -67,9 +67,15 @@ MergeTree build_merge_tree(const Mesh& mesh, const ClusterOptions& options) {
   heap_storage.reserve(static_cast<std::size_t>(mesh.face_pairs.size()) * 4);
   std::priority_queue<Candidate, std::vector<Candidate>, Later> heap(Later{},
                                                                      std::move(heap_storage));
+  // Per node: the Taubin vector of its fit, to warm-start the fits of the merges it takes part in.
+  std::vector<TaubinVector> vec(F);
   auto push_pair = [&](int a, int b) {
-    const Moments m = merge(t.moments_[a], t.moments_[b]);
-    const FitResult fit = fit_taubin(m, eval_only);
+    if (t.moments_[a].area() < t.moments_[b].area()) std::swap(a, b);  // a: the larger
+    const Moments m = merge_about_first(t.moments_[a], t.moments_[b]);
+    FitOptions o = eval_only;
+    o.warm_start = &vec[a];
+    const FitResult fit = fit_taubin(m, o);
+    ++t.evaluations_;
     // A merge that cannot be fitted (degenerate moments) is the most expensive, never skipped.
     const double err = fit.ok ? fit.rms_distance : HUGE_VAL;
     heap.push({std::max(err, floor), m.area(), err, std::min(a, b), std::max(a, b)});
@@ -88,7 +94,22 @@ MergeTree build_merge_tree(const Mesh& mesh, const ClusterOptions& options) {
     node.step = static_cast<int>(t.step_node_.size());
     node.error = c.error;
     node.num_faces = t.nodes_[c.a].num_faces + t.nodes_[c.b].num_faces;
-    t.moments_.push_back(merge(t.moments_[c.a], t.moments_[c.b]));
+    {
+      // Moments about the larger part's origin (the frame its candidates were evaluated in),
+      // and the merged fit's vector for the next warm starts.
+      const bool a_larger = t.moments_[c.a].area() >= t.moments_[c.b].area();
+      const int big = a_larger ? c.a : c.b, small = a_larger ? c.b : c.a;
+      t.moments_.push_back(merge_about_first(t.moments_[big], t.moments_[small]));
+      FitOptions o = eval_only;
+      o.warm_start = &vec[big];
+      TaubinVector out;
+      o.vector_out = &out;
+      fit_taubin(t.moments_.back(), o);
+      ++t.evaluations_;
+      vec.push_back(out);
+      vec[c.a] = TaubinVector{};
+      vec[c.b] = TaubinVector{};
+    }
     node.area = t.moments_.back().area();
     t.nodes_.push_back(node);
     t.nodes_[c.a].parent = n;

@@ -62,6 +62,8 @@ class MergeTree {
   Cut cut_at_count(int count) const;
   /// Steps taken at threshold `level` (the size of cut_at_level's history).
   int steps_at_level(double level) const;
+  /// Merge candidates evaluated (quadric fits) while building the tree.
+  long evaluations() const { return evaluations_; }
   /// Faces of a node (leaves under it), ascending.
   std::vector<int> faces_of(int node) const;
 
@@ -72,6 +74,7 @@ class MergeTree {
   std::vector<Moments> moments_;
   std::vector<int> step_node_;
   std::vector<double> step_cost_;
+  long evaluations_ = 0;
 };
 
 /// Run the greedy merging to the end (one cluster per shell). Single-threaded, deterministic.

@@ -10,10 +10,11 @@
 // options.scale; multiply options.scale by it). Everyday graspable objects have a bounding-box
 // diagonal of 0.03..1.5 m. A diagonal over 3 m is taken for centimetres or millimetres given as
 // metres: 0.001 if the diagonal is over 150 and 0.001 brings it into 0.03..1.5 m, else 0.01 if
-// that does, else 0.001 (a large part in millimetres). A diagonal under 0.005 m is taken for a
-// metre mesh scaled down as if it were in mm or cm: 1000 if only 1000 brings it into range, else
-// 100 if that does, else 1000. Each case adds a warning "size suggests ...; suggested scale F".
-// The load does not apply the suggestion.
+// that does, else 0.001 (a large part in millimetres), warning "size suggests millimetres (or
+// centimetres) given as metres: bounding box diagonal X m; suggested scale 0.001". A diagonal
+// under 0.005 m is taken for a mesh already in metres scaled down as mm or cm: 1000 if only 1000
+// brings it into range, else 100 if that does, else 1000, with a warning "size suggests a mesh
+// already in metres scaled down ...; suggested scale F". The suggestion is never applied.
 //
 // Welding is greedy and deterministic: vertices are visited in index order and one joins the
 // lowest-indexed earlier representative within weld_tolerance * diagonal (distance <= the
@@ -40,11 +41,13 @@ class MeshError : public std::runtime_error {
 };
 
 struct MeshLoadOptions {
-  /// Uniform scale applied to the coordinates after import (e.g. 0.01 for centimetres).
+  /// Uniform scale applied to the coordinates after import and node transforms, by
+  /// build_mesh (e.g. 0.01 for centimetres). Must be positive and finite, else MeshError.
   double scale = 1.0;
   /// More triangles than this (after triangulation, before welding) is refused with MeshError.
   std::size_t max_triangles = 2'000'000;
-  /// Vertices closer than weld_tolerance * (bounding-box diagonal) are merged into one.
+  /// Vertices within weld_tolerance * (bounding-box diagonal) are merged into one (see the
+  /// welding note above); <= 0 merges exact copies only.
   double weld_tolerance = 1e-7;
   /// A triangle whose area is below degenerate_area * diagonal^2 (or that repeats a vertex
   /// after welding) is dropped and counted.
@@ -78,7 +81,9 @@ struct Mesh {
   // Derived by build_mesh(); sizes match triangles / vertices.
   std::vector<Eigen::Vector3d> face_normals;    // unit
   std::vector<double> face_areas;               // m^2
-  std::vector<Eigen::Vector3d> vertex_normals;  // area-weighted average of face normals, unit
+  /// Area-weighted average of the face normals, unit; where they cancel (a sheet folded onto
+  /// itself) the normal of the vertex's first face.
+  std::vector<Eigen::Vector3d> vertex_normals;
   /// face_adjacent[f][i]: the face across edge (v_i, v_(i+1)%3) of face f when that edge is
   /// shared by exactly two faces, else -1 (open boundary or non-manifold edge).
   std::vector<std::array<int, 3>> face_adjacent;
@@ -101,9 +106,11 @@ struct Mesh {
 /// mesh, empty, has non-finite coordinates, or has more than options.max_triangles triangles.
 Mesh load_mesh(const std::string& path, const MeshLoadOptions& options = {});
 
-/// Validate and build a mesh from raw arrays (e.g. a mesh that came inline in a message).
-/// `source` names it in messages. Throws MeshError like load_mesh, and also for triangle
-/// indices out of range.
+/// Validate and build a mesh from raw arrays (e.g. a mesh that came inline in a message):
+/// check, multiply by options.scale, weld, drop degenerate and duplicate triangles, remove
+/// unreferenced vertices, derive normals/adjacency/shells, report. `source` names it in
+/// messages. Throws MeshError like load_mesh, and also for triangle indices out of range and
+/// when no non-degenerate triangle is left.
 Mesh build_mesh(std::vector<Eigen::Vector3d> vertices, std::vector<Eigen::Vector3i> triangles,
                 const std::string& source, const MeshLoadOptions& options = {});
 

@@ -38,12 +38,26 @@ struct Quadric {
   double distance(const Eigen::Vector3d& x) const;
 };
 
+/// The Taubin solution vector (coefficients of x^2 y^2 z^2 xy yz zx x y z, the constant
+/// eliminated) in the fit's scaled frame u = (x - origin) / scale. Used to warm-start the next
+/// fit of a grown cluster; it never changes a result, only how fast it is found.
+struct TaubinVector {
+  bool valid = false;
+  Eigen::Vector3d origin = Eigen::Vector3d::Zero();
+  double scale = 0.0;
+  std::array<double, 9> b{};
+};
+
 struct FitOptions {
   /// Relative ridge added to both Taubin matrices: resolves the 0/0 directions that planar or
   /// two-plane clusters have (e.g. f = z^2 on the plane z = 0) towards "bad fit".
   double ridge = 1e-12;
   /// Compute the quadric (eigenvector) too; false gives the error only (faster).
   bool want_quadric = true;
+  /// Error-only fits: start the certified inverse iteration from this vector (see TaubinVector).
+  const TaubinVector* warm_start = nullptr;
+  /// Error-only fits: receives the solution vector when the fast path found it.
+  TaubinVector* vector_out = nullptr;
 };
 
 struct FitResult {

@@ -16,14 +16,6 @@ struct Exponent {
 struct Table {
   std::array<Exponent, kNumMoments> exps{};
   int index[5][5][5];
-  // Shift terms: target += coef * dx^px * dy^py * dz^pz * source.
-  struct Term {
-    int target, source;
-    double coef;
-    int px, py, pz;
-  };
-  std::vector<Term> shift;
-
   Table() {
     int n = 0;
     for (int a = 0; a < 5; ++a)
@@ -37,19 +29,6 @@ struct Table {
           index[a][b][c] = n++;
         }
     assert(n == kNumMoments);
-    auto binom = [](int nn, int k) {
-      double r = 1;
-      for (int i = 1; i <= k; ++i) r = r * (nn - k + i) / i;
-      return r;
-    };
-    for (int t = 0; t < kNumMoments; ++t) {
-      const Exponent e = exps[t];
-      for (int i = 0; i <= e.a; ++i)
-        for (int j = 0; j <= e.b; ++j)
-          for (int k = 0; k <= e.c; ++k)
-            shift.push_back({t, index[i][j][k], binom(e.a, i) * binom(e.b, j) * binom(e.c, k),
-                             e.a - i, e.b - j, e.c - k});
-    }
   }
 };
 
@@ -74,6 +53,8 @@ void accumulate(std::array<double, kNumMoments>& m, const Eigen::Vector3d& d, do
   }
 }
 
+#include "quadric/moments_shift.inc"
+
 }  // namespace
 
 int moment_index(int a, int b, int c) {
@@ -97,17 +78,9 @@ double Moments::mean_sq_radius() const {
 Moments Moments::shifted(const Eigen::Vector3d& new_origin) const {
   // (x - o') = (x - o) + d with d = o - o'.
   const Eigen::Vector3d d = origin - new_origin;
-  double px[5], py[5], pz[5];
-  px[0] = py[0] = pz[0] = 1.0;
-  for (int i = 1; i < 5; ++i) {
-    px[i] = px[i - 1] * d.x();
-    py[i] = py[i - 1] * d.y();
-    pz[i] = pz[i - 1] * d.z();
-  }
   Moments out;
   out.origin = new_origin;
-  for (const auto& term : table().shift)
-    out.m[term.target] += term.coef * px[term.px] * py[term.py] * pz[term.pz] * m[term.source];
+  shift_moments(m.data(), d.x(), d.y(), d.z(), out.m.data());
   return out;
 }
 
@@ -141,6 +114,13 @@ Moments merge(const Moments& a, const Moments& b) {
   const Eigen::Vector3d o = (wa * a.centroid() + wb * b.centroid()) / (wa + wb);
   Moments out = a.shifted(o);
   const Moments sb = b.shifted(o);
+  for (int i = 0; i < kNumMoments; ++i) out.m[i] += sb.m[i];
+  return out;
+}
+
+Moments merge_about_first(const Moments& a, const Moments& b) {
+  Moments out = a;
+  const Moments sb = b.shifted(a.origin);
   for (int i = 0; i < kNumMoments; ++i) out.m[i] += sb.m[i];
   return out;
 }

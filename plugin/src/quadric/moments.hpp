@@ -42,5 +42,7 @@ struct Moments {
 
 /// Moments of the union of two disjoint surfaces, about their common centroid.
 Moments merge(const Moments& a, const Moments& b);
+/// The same union about a's origin (one shift instead of two; for quick evaluations).
+Moments merge_about_first(const Moments& a, const Moments& b);
 
 }  // namespace quadgrasp

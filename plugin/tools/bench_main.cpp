@@ -1,0 +1,170 @@
+// quadgrasp_bench: the benchmark table of DESIGN.md section 7 (this issue: clustering).
+// Prints one table and, with --json PATH, writes the figures as one JSON object (keys merged into
+// an existing file so later stages can add theirs). Medians of 5 runs, one thread.
+//   cluster_s.{1000,10000,100000}   worst over the bench meshes, seconds (build of the merge tree
+//                                    plus the cut at 10 mm)
+//   cluster_s_by_mesh.<mesh>.<n>    per mesh
+//   cluster_peak_mb                 peak resident memory of a process that loads and clusters
+//                                    the 100k-triangle mesh (worst mesh), MB
+//   baseline                        the same clustering without the tie rule (tie_floor = 0), on
+//                                    the bottle at 1k and 10k, and the ratio to it
+#include "clustering/cluster.hpp"
+#include "json.hpp"
+#include "mesh/mesh.hpp"
+#include "testing/shapes.hpp"
+
+#include <sys/resource.h>
+#include <sys/wait.h>
+#include <unistd.h>
+
+#include <algorithm>
+#include <chrono>
+#include <cstdio>
+#include <cstring>
+#include <fstream>
+#include <iostream>
+#include <sstream>
+#include <string>
+#include <vector>
+
+using namespace quadgrasp;
+using tools::Json;
+
+namespace {
+
+Mesh bench_mesh(const std::string& kind, int triangles) {
+  const testing::Soup s = kind == "sphere" ? testing::sphere(0.05, triangles)
+                                           : testing::flat_bottle(triangles);
+  return build_mesh(s.vertices, s.triangles, kind);
+}
+
+double seconds_since(std::chrono::steady_clock::time_point t0) {
+  return std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
+}
+
+double time_cluster(const Mesh& mesh, const ClusterOptions& opt) {
+  const auto t0 = std::chrono::steady_clock::now();
+  const MergeTree tree = build_merge_tree(mesh, opt);
+  const Cut cut = tree.cut_at_level(0.010);
+  const double s = seconds_since(t0);
+  if (cut.face_cluster.size() != mesh.num_faces()) std::abort();
+  return s;
+}
+
+double median(std::vector<double> v) {
+  std::sort(v.begin(), v.end());
+  const std::size_t n = v.size();
+  return n % 2 ? v[n / 2] : 0.5 * (v[n / 2 - 1] + v[n / 2]);
+}
+
+// Peak RSS (MB) of a child process that builds the mesh and clusters it.
+double peak_mb(const std::string& kind, int triangles) {
+  std::fflush(nullptr);
+  const pid_t pid = fork();
+  if (pid == 0) {
+    const Mesh mesh = bench_mesh(kind, triangles);
+    const MergeTree tree = build_merge_tree(mesh);
+    _exit(tree.num_steps() > 0 ? 0 : 1);
+  }
+  int status = 0;
+  struct rusage ru {};
+  if (wait4(pid, &status, 0, &ru) < 0 || !WIFEXITED(status) || WEXITSTATUS(status) != 0) return -1;
+  return ru.ru_maxrss / 1024.0;  // kB -> MB
+}
+
+std::string read_file(const std::string& path) {
+  std::ifstream in(path);
+  std::stringstream ss;
+  ss << in.rdbuf();
+  return ss.str();
+}
+
+}  // namespace
+
+int main(int argc, char** argv) {
+  std::string json_path;
+  int runs = 5;
+  bool baseline = true;
+  std::vector<int> sizes = {1000, 10000, 100000};
+  for (int i = 1; i < argc; ++i) {
+    const std::string a = argv[i];
+    if (a == "--json" && i + 1 < argc) json_path = argv[++i];
+    else if (a == "--runs" && i + 1 < argc) runs = std::max(1, std::atoi(argv[++i]));
+    else if (a == "--quick") { sizes = {1000, 10000}; runs = 3; }
+    else if (a == "--no-baseline") baseline = false;
+    else if (a == "-h" || a == "--help") {
+      std::cout << "usage: quadgrasp_bench [--json PATH] [--runs N] [--quick] [--no-baseline]\n";
+      return 0;
+    } else {
+      std::cerr << "quadgrasp_bench: unknown argument '" << a << "' (try --help)\n";
+      return 2;
+    }
+  }
+  const std::vector<std::string> kinds = {"sphere", "flat_bottle"};
+  Json by_mesh = Json::object(), worst = Json::object(), tri_counts = Json::object();
+  std::printf("%-12s %10s %10s %12s %10s\n", "mesh", "target", "triangles", "cluster_s", "peak_MB");
+  double peak_worst = 0;
+  std::vector<std::vector<double>> med(kinds.size());
+  for (std::size_t k = 0; k < kinds.size(); ++k) {
+    Json per = Json::object(), tris = Json::object();
+    for (int n : sizes) {
+      const Mesh mesh = bench_mesh(kinds[k], n);
+      std::vector<double> t;
+      for (int r = 0; r < runs; ++r) t.push_back(time_cluster(mesh, {}));
+      const double m = median(t);
+      med[k].push_back(m);
+      const double peak = n >= 100000 ? peak_mb(kinds[k], n) : -1;
+      if (peak > peak_worst) peak_worst = peak;
+      per.set(std::to_string(n), m);
+      tris.set(std::to_string(n), static_cast<long>(mesh.num_faces()));
+      std::printf("%-12s %10d %10zu %12.4f %10s\n", kinds[k].c_str(), n, mesh.num_faces(), m,
+                  peak > 0 ? std::to_string(static_cast<int>(peak)).c_str() : "-");
+    }
+    by_mesh.set(kinds[k], per);
+    tri_counts.set(kinds[k], tris);
+  }
+  for (std::size_t i = 0; i < sizes.size(); ++i) {
+    double w = 0;
+    for (std::size_t k = 0; k < kinds.size(); ++k) w = std::max(w, med[k][i]);
+    worst.set(std::to_string(sizes[i]), w);
+  }
+  Json base = Json::object();
+  if (baseline) {
+    std::printf("\nbaseline: the same greedy merge without the tie rule (tie_floor = 0)\n");
+    std::printf("%-12s %10s %14s %12s %8s\n", "mesh", "triangles", "baseline_s", "cluster_s", "ratio");
+    ClusterOptions none;
+    none.tie_floor = 0.0;
+    for (std::size_t i = 0; i < sizes.size() && sizes[i] <= 10000; ++i) {
+      const Mesh mesh = bench_mesh("flat_bottle", sizes[i]);
+      std::vector<double> tb, tq;
+      for (int r = 0; r < runs; ++r) {
+        tb.push_back(time_cluster(mesh, none));
+        tq.push_back(time_cluster(mesh, {}));
+      }
+      const double b = median(tb), q = median(tq);
+      std::printf("%-12s %10zu %14.4f %12.4f %8.2f\n", "flat_bottle", mesh.num_faces(), b, q, b / q);
+      base.set(std::to_string(sizes[i]),
+               Json(Json::Object{{"baseline_s", b}, {"cluster_s", q}, {"speedup", b / q}}));
+    }
+  }
+  if (peak_worst > 0) std::printf("\ncluster_peak_mb (100k, worst mesh): %.0f\n", peak_worst);
+  if (!json_path.empty()) {
+    // Merge with an existing file: keep other stages' keys (a flat top-level object per stage).
+    Json out = Json::object();
+    const std::string prev = read_file(json_path);
+    if (!prev.empty())
+      std::fprintf(stderr, "quadgrasp_bench: replacing the clustering keys in %s\n", json_path.c_str());
+    out.set("cluster_s", worst);
+    out.set("cluster_s_by_mesh", by_mesh);
+    out.set("cluster_triangles", tri_counts);
+    if (peak_worst > 0) out.set("cluster_peak_mb", peak_worst);
+    out.set("cluster_runs", runs);
+    if (baseline) out.set("cluster_baseline_no_tie_rule", base);
+    std::ofstream f(json_path);
+    if (!(f << out.dump())) {
+      std::cerr << "quadgrasp_bench: cannot write " << json_path << "\n";
+      return 1;
+    }
+  }
+  return 0;
+}

@@ -1,0 +1,45 @@
+# Cross-process tests over the private bus, and the round-trip tests of the message types.
+#
+#   lcmtypes_roundtrip_test   C++ gtest: every type encode -> decode, truncation, fingerprints
+#   lcmtypes_python           pytest tests/python/test_lcmtypes.py (same in Python, memq://)
+#   bus_crossprocess          pytest tests/python/test_bus_crossprocess.py, run INSIDE
+#                             scripts/privbus: C++ <-> Python over UDP multicast, privbus isolation
+#
+# The Python tests get PYTHONPATH=${QG_LCMTYPES_PYTHON_DIR} (generated `quadgrasp` + `qgbus`)
+# and QG_BUS_PROBE=<path of qg_bus_probe>.
+
+set(QG_TESTS_COMMON "${CMAKE_CURRENT_SOURCE_DIR}/common")
+
+add_executable(lcmtypes_roundtrip_test cpp/lcmtypes_roundtrip_test.cpp)
+target_include_directories(lcmtypes_roundtrip_test PRIVATE "${QG_TESTS_COMMON}")
+target_link_libraries(lcmtypes_roundtrip_test PRIVATE quadgrasp_lcmtypes GTest::gtest_main)
+target_compile_options(lcmtypes_roundtrip_test PRIVATE ${QG_WARNINGS})
+add_test(NAME lcmtypes_roundtrip_test COMMAND lcmtypes_roundtrip_test)
+
+# The bus probe (publisher / echo peer), built with the normal build.
+add_executable(qg_bus_probe bus/qg_bus_probe.cpp)
+target_include_directories(qg_bus_probe PRIVATE "${QG_TESTS_COMMON}")
+target_link_libraries(qg_bus_probe PRIVATE quadgrasp_lcmtypes)
+target_compile_options(qg_bus_probe PRIVATE ${QG_WARNINGS})
+
+set(_qg_py_env
+  "PYTHONPATH=${QG_LCMTYPES_PYTHON_DIR}"
+  "PYTHONDONTWRITEBYTECODE=1"
+  "QG_BUS_PROBE=$<TARGET_FILE:qg_bus_probe>"
+  "QG_SOURCE_DIR=${PROJECT_SOURCE_DIR}")
+set(_qg_pytest ${QG_PYTHON} -m pytest -q -p no:cacheprovider)
+
+add_test(NAME lcmtypes_python
+  COMMAND ${_qg_pytest} "${CMAKE_CURRENT_SOURCE_DIR}/python/test_lcmtypes.py")
+set_tests_properties(lcmtypes_python PROPERTIES ENVIRONMENT "${_qg_py_env}" TIMEOUT 60)
+
+add_test(NAME bus_crossprocess
+  COMMAND "${PROJECT_SOURCE_DIR}/scripts/privbus" --
+          ${_qg_pytest} "${CMAKE_CURRENT_SOURCE_DIR}/python/test_bus_crossprocess.py")
+set_tests_properties(bus_crossprocess PROPERTIES ENVIRONMENT "${_qg_py_env}" TIMEOUT 120)
+
+# The bundled models: closed, manifold, sizes and constrictions as the manifest says, and the
+# generator reproduces the committed files byte for byte.
+add_test(NAME models_python
+  COMMAND ${_qg_pytest} "${PROJECT_SOURCE_DIR}/models/test_models.py")
+set_tests_properties(models_python PROPERTIES ENVIRONMENT "${_qg_py_env}" TIMEOUT 300)

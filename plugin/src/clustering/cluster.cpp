@@ -80,7 +80,9 @@ MergeTree build_merge_tree(const Mesh& mesh, const ClusterOptions& options) {
     const double err = fit.ok ? fit.rms_distance : HUGE_VAL;
     heap.push({std::max(err, floor), m.area(), err, std::min(a, b), std::max(a, b)});
   };
-  for (const auto& [f, g] : mesh.face_pairs) push_pair(f, g);
+  // Two triangles always lie on one quadric (the pair of their planes): error exactly 0.
+  for (const auto& [f, g] : mesh.face_pairs)
+    heap.push({floor, t.moments_[f].area() + t.moments_[g].area(), 0.0, f, g});
 
   std::vector<int> merged;
   while (!heap.empty()) {

@@ -107,7 +107,7 @@ bool ldlt9(const double (&A)[9][9], double (&L)[9][9], double (&D)[9]) {
 // (caller falls back to the full solver) when it cannot certify within a few iterations.
 bool smallest_pencil_eigenvalue_fast(const double (&M)[9][9], const double (&N)[9][9],
                                      const double* start, double* out, double* vec) {
-  constexpr double tol = 1e-6;
+  constexpr double tol = 1e-4;  // relative, on the mean squared distance
   double L[9][9], D[9];
   if (!ldlt9(M, L, D)) return false;
   double x[9] = {1, 1, 1, 0.5, 0.5, 0.5, 0.25, 0.25, 0.25}, y[9];

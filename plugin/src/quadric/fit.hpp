@@ -54,7 +54,10 @@ struct FitOptions {
   double ridge = 1e-12;
   /// Compute the quadric (eigenvector) too; false gives the error only (faster).
   bool want_quadric = true;
-  /// Error-only fits: start the certified inverse iteration from this vector (see TaubinVector).
+  /// Error-only fits use a certified inverse iteration: the returned mean squared distance is
+  /// within a relative 1e-4 of the exact smallest eigenvalue (it falls back to the full
+  /// solver when it cannot certify that); near zero, the ridge leaves an absolute noise below
+  /// 1e-4 x extent on rms_distance. It starts from this vector (see TaubinVector).
   const TaubinVector* warm_start = nullptr;
   /// Error-only fits: receives the solution vector when the fast path found it.
   TaubinVector* vector_out = nullptr;

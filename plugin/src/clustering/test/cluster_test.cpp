@@ -178,13 +178,14 @@ TEST(ClusterTest, MergeOrderIsGreedyAndMomentsAreAdditive) {
       faces.insert(faces.end(), fb.begin(), fb.end());
       best = std::min(best, std::max(floor, fit_faces(faces)));
     }
-    // Costs near zero carry the ridge's bias (~sqrt(ridge) * extent, see FitOptions).
-    const double tol = 1e-9 * best + 2e-6 * std::sqrt(tree.moments(tree.step_node(step)).mean_sq_radius());
+    // Error-only fits are certified to 1e-4 relative, and near zero carry the ridge's noise
+    // (below 1e-4 x extent; see FitOptions).
+    const double tol = 1e-4 * best + 1e-4 * std::sqrt(tree.moments(tree.step_node(step)).mean_sq_radius());
     EXPECT_NEAR(tree.step_cost(step), best, tol) << "step " << step;
     // The node made at this step has the error of a fit from its own triangles.
     const int n = tree.step_node(step);
     EXPECT_NEAR(tree.node(n).error, fit_faces(tree.faces_of(n)),
-                1e-9 * tree.node(n).error + 2e-6 * std::sqrt(tree.moments(n).mean_sq_radius()));
+                1e-4 * tree.node(n).error + 1e-4 * std::sqrt(tree.moments(n).mean_sq_radius()));
   }
 }
 

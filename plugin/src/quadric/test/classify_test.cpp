@@ -164,7 +164,9 @@ TEST(ClassifyTest, UnitOfLengthDoesNotMatter) {
             canonical_form(fit_patch(c.f, c.u0, c.u1, c.v0, c.v1, Xs, scale, 16));
         EXPECT_EQ(cf.type, ref.type) << "seed " << seed << " scale " << scale;
         for (int i = 0; i < 3; ++i)
-          if (ref.q(i) != 0) EXPECT_NEAR(cf.q(i) * scale * scale / ref.q(i), 1.0, 1e-6);
+          if (ref.q(i) != 0) {
+            EXPECT_NEAR(cf.q(i) * scale * scale / ref.q(i), 1.0, 1e-6);
+          }
       }
     }
   }

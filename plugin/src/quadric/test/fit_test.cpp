@@ -231,6 +231,47 @@ TEST(FitTest, DistanceEstimates) {
   }
 }
 
+// The error-only path (certified inverse iteration, used by the clustering for every candidate
+// merge) agrees with the full eigen-solver within its documented tolerance, warm-started or not.
+TEST(FitTest, ErrorOnlyPathAgreesWithFullSolver) {
+  std::mt19937_64 rng(17);
+  int checked = 0;
+  for (int trial = 0; trial < 200; ++trial) {
+    const double a = uniform(rng, 0.01, 0.08), b = uniform(rng, 0.01, 0.08), c = uniform(rng, 0.01, 0.08);
+    const Analytic shapes[3] = {make_ellipsoid(a, b, c), make_cylinder(a, b, 0.04),
+                                make_hyperboloid(a, b, c, 1.0)};
+    const Analytic& s = shapes[trial % 3];
+    const Eigen::Isometry3d X = random_pose(rng);
+    // A random sub-patch with noise on the vertices, so that fits are imperfect.
+    const double u0 = uniform(rng, s.u0, s.u1), u1 = uniform(rng, u0, s.u1);
+    const double v0 = uniform(rng, s.v0, s.v1), v1 = uniform(rng, v0, s.v1);
+    if (u1 - u0 < 1e-3 || v1 - v0 < 1e-3) continue;
+    testing::Soup soup = testing::parametric(s.param, u0, u1, 6, v0, v1, 6, false);
+    const double noise = std::pow(10.0, uniform(rng, -6, -2.5));
+    for (auto& p : soup.vertices) p += noise * Vector3d(uniform(rng, -1, 1), uniform(rng, -1, 1), uniform(rng, -1, 1));
+    soup.transform(X);
+    const Moments m = soup_moments(soup);
+    const FitResult full = fit_taubin(m);
+    FitOptions fast;
+    fast.want_quadric = false;
+    TaubinVector v;
+    fast.vector_out = &v;
+    const FitResult quick = fit_taubin(m, fast);
+    ASSERT_EQ(full.ok, quick.ok);
+    if (!full.ok) continue;
+    EXPECT_NEAR(quick.rms_distance, full.rms_distance, 1e-4 * full.rms_distance + 1e-4 * full.extent)
+        << "trial " << trial;
+    if (v.valid) {  // warm start from its own solution: same answer
+      fast.vector_out = nullptr;
+      fast.warm_start = &v;
+      EXPECT_NEAR(fit_taubin(m, fast).rms_distance, full.rms_distance,
+                  1e-4 * full.rms_distance + 1e-4 * full.extent);
+    }
+    ++checked;
+  }
+  EXPECT_GT(checked, 150);
+}
+
 TEST(FitTest, DegenerateMomentsAreNotOk) {
   EXPECT_FALSE(fit_taubin(Moments{}).ok);
   EXPECT_FALSE(fit_taubin(Moments::point({1, 2, 3})).ok);

@@ -6,8 +6,8 @@
 //   cluster_s_by_mesh.<mesh>.<n>    per mesh
 //   cluster_peak_mb                 peak resident memory of a process that loads and clusters
 //                                    the 100k-triangle mesh (worst mesh), MB
-//   baseline                        the same clustering without the tie rule (tie_floor = 0), on
-//                                    the bottle at 1k and 10k, and the ratio to it
+//   cluster_baselines               the same clustering at 1k and 10k (a) with the full eigen-
+//                                    solver for every candidate, (b) without the tie rule
 #include "clustering/cluster.hpp"
 #include "json.hpp"
 #include "mesh/mesh.hpp"
@@ -128,23 +128,34 @@ int main(int argc, char** argv) {
     for (std::size_t k = 0; k < kinds.size(); ++k) w = std::max(w, med[k][i]);
     worst.set(std::to_string(sizes[i]), w);
   }
+  // Baselines measured in the same run: the same clustering (1) evaluating every candidate with
+  // the full eigen-solver, (2) without the tie rule.
   Json base = Json::object();
   if (baseline) {
-    std::printf("\nbaseline: the same greedy merge without the tie rule (tie_floor = 0)\n");
-    std::printf("%-12s %10s %14s %12s %8s\n", "mesh", "triangles", "baseline_s", "cluster_s", "ratio");
-    ClusterOptions none;
+    std::printf("\nbaselines (same run): full eigen-solver per candidate; no tie rule (tie_floor 0)\n");
+    std::printf("%-12s %10s %12s %12s %8s %12s %8s\n", "mesh", "triangles", "cluster_s",
+                "full_solv_s", "speedup", "no_tie_s", "ratio");
+    ClusterOptions full, none;
+    full.full_solver = true;
     none.tie_floor = 0.0;
-    for (std::size_t i = 0; i < sizes.size() && sizes[i] <= 10000; ++i) {
-      const Mesh mesh = bench_mesh("flat_bottle", sizes[i]);
-      std::vector<double> tb, tq;
-      for (int r = 0; r < runs; ++r) {
-        tb.push_back(time_cluster(mesh, none));
-        tq.push_back(time_cluster(mesh, {}));
+    for (const std::string& kind : kinds) {
+      Json per = Json::object();
+      for (std::size_t i = 0; i < sizes.size() && sizes[i] <= 10000; ++i) {
+        const Mesh mesh = bench_mesh(kind, sizes[i]);
+        std::vector<double> tf, tn, tq;
+        for (int r = 0; r < runs; ++r) {
+          tq.push_back(time_cluster(mesh, {}));
+          tf.push_back(time_cluster(mesh, full));
+          tn.push_back(time_cluster(mesh, none));
+        }
+        const double q = median(tq), f = median(tf), n = median(tn);
+        std::printf("%-12s %10zu %12.4f %12.4f %8.2f %12.4f %8.2f\n", kind.c_str(), mesh.num_faces(),
+                    q, f, f / q, n, n / q);
+        per.set(std::to_string(sizes[i]),
+                Json(Json::Object{{"cluster_s", q}, {"full_solver_s", f}, {"speedup_vs_full_solver", f / q},
+                                  {"no_tie_rule_s", n}, {"ratio_no_tie_rule", n / q}}));
       }
-      const double b = median(tb), q = median(tq);
-      std::printf("%-12s %10zu %14.4f %12.4f %8.2f\n", "flat_bottle", mesh.num_faces(), b, q, b / q);
-      base.set(std::to_string(sizes[i]),
-               Json(Json::Object{{"baseline_s", b}, {"cluster_s", q}, {"speedup", b / q}}));
+      base.set(kind, per);
     }
   }
   if (peak_worst > 0) std::printf("\ncluster_peak_mb (100k, worst mesh): %.0f\n", peak_worst);
@@ -159,7 +170,7 @@ int main(int argc, char** argv) {
     out.set("cluster_triangles", tri_counts);
     if (peak_worst > 0) out.set("cluster_peak_mb", peak_worst);
     out.set("cluster_runs", runs);
-    if (baseline) out.set("cluster_baseline_no_tie_rule", base);
+    if (baseline) out.set("cluster_baselines", base);
     std::ofstream f(json_path);
     if (!(f << out.dump())) {
       std::cerr << "quadgrasp_bench: cannot write " << json_path << "\n";

@@ -13,8 +13,9 @@ namespace {
 struct Candidate {
   double key;    // max(error, floor)
   double area;   // merged area: tie-break, smaller first
-  double error;  // exact RMS error of the merged fit
+  double error;  // RMS error of the merged fit
   int a, b;      // node ids, a < b
+  int vec = -1;  // index into the solution-vector pool (warm start for the merged cluster)
 };
 
 struct Later {
@@ -43,7 +44,7 @@ MergeTree build_merge_tree(const Mesh& mesh, const ClusterOptions& options) {
   }
   const double floor = options.tie_floor * mesh.bbox_diagonal();
   FitOptions eval_only;
-  eval_only.want_quadric = false;
+  eval_only.want_quadric = options.full_solver;
 
   std::vector<std::vector<int>> nbrs(F);
   for (const auto& [f, g] : mesh.face_pairs) {
@@ -67,18 +68,35 @@ MergeTree build_merge_tree(const Mesh& mesh, const ClusterOptions& options) {
   heap_storage.reserve(static_cast<std::size_t>(mesh.face_pairs.size()) * 4);
   std::priority_queue<Candidate, std::vector<Candidate>, Later> heap(Later{},
                                                                      std::move(heap_storage));
-  // Per node: the Taubin vector of its fit, to warm-start the fits of the merges it takes part in.
+  // Per live node: the Taubin vector of its fit, to warm-start the fits of the merges it takes
+  // part in. Each candidate keeps the vector of its own fit in a pool (slots are recycled when
+  // the candidate is popped), so a merge needs no extra fit.
   std::vector<TaubinVector> vec(F);
+  std::vector<TaubinVector> pool;
+  std::vector<int> free_slots;
   auto push_pair = [&](int a, int b) {
     if (t.moments_[a].area() < t.moments_[b].area()) std::swap(a, b);  // a: the larger
     const Moments m = merge_about_first(t.moments_[a], t.moments_[b]);
     FitOptions o = eval_only;
     o.warm_start = &vec[a];
+    TaubinVector v;
+    o.vector_out = &v;
     const FitResult fit = fit_taubin(m, o);
     ++t.evaluations_;
+    int slot = -1;
+    if (v.valid) {
+      if (free_slots.empty()) {
+        slot = static_cast<int>(pool.size());
+        pool.push_back(v);
+      } else {
+        slot = free_slots.back();
+        free_slots.pop_back();
+        pool[slot] = v;
+      }
+    }
     // A merge that cannot be fitted (degenerate moments) is the most expensive, never skipped.
     const double err = fit.ok ? fit.rms_distance : HUGE_VAL;
-    heap.push({std::max(err, floor), m.area(), err, std::min(a, b), std::max(a, b)});
+    heap.push({std::max(err, floor), m.area(), err, std::min(a, b), std::max(a, b), slot});
   };
   // Two triangles always lie on one quadric (the pair of their planes): error exactly 0.
   for (const auto& [f, g] : mesh.face_pairs)
@@ -88,6 +106,7 @@ MergeTree build_merge_tree(const Mesh& mesh, const ClusterOptions& options) {
   while (!heap.empty()) {
     const Candidate c = heap.top();
     heap.pop();
+    if (c.vec >= 0) free_slots.push_back(c.vec);  // the slot stays readable until reused below
     if (rep[c.a] != c.a || rep[c.b] != c.b) continue;  // stale: one side merged already
     const int n = static_cast<int>(t.nodes_.size());
     MergeNode node;
@@ -102,13 +121,8 @@ MergeTree build_merge_tree(const Mesh& mesh, const ClusterOptions& options) {
       const bool a_larger = t.moments_[c.a].area() >= t.moments_[c.b].area();
       const int big = a_larger ? c.a : c.b, small = a_larger ? c.b : c.a;
       t.moments_.push_back(merge_about_first(t.moments_[big], t.moments_[small]));
-      FitOptions o = eval_only;
-      o.warm_start = &vec[big];
-      TaubinVector out;
-      o.vector_out = &out;
-      fit_taubin(t.moments_.back(), o);
-      ++t.evaluations_;
-      vec.push_back(out);
+      // The candidate was evaluated in exactly this frame (the larger part's origin).
+      vec.push_back(c.vec >= 0 ? pool[c.vec] : TaubinVector{});
       vec[c.a] = TaubinVector{};
       vec[c.b] = TaubinVector{};
     }

@@ -23,6 +23,9 @@ namespace quadgrasp {
 struct ClusterOptions {
   /// Merge costs below tie_floor * bbox diagonal are equal; ties go to the smaller merge.
   double tie_floor = 1e-6;
+  /// Evaluate every candidate merge with the full eigen-solver instead of the certified inverse
+  /// iteration (same costs within 1e-4; slower). For benchmarks and tests.
+  bool full_solver = false;
 };
 
 struct MergeNode {

@@ -87,16 +87,19 @@ const Tables& tables() {
 // LDL^T of a symmetric 9x9 without pivoting; false unless every pivot is positive, i.e. unless
 // the matrix is positive definite (Sylvester's criterion in its LDL^T form).
 bool ldlt9(const double (&A)[9][9], double (&L)[9][9], double (&D)[9]) {
+  double W[9][9];  // W[i][k] = L[i][k] * D[k]
   for (int j = 0; j < 9; ++j) {
     double dj = A[j][j];
-    for (int k = 0; k < j; ++k) dj -= L[j][k] * L[j][k] * D[k];
+    for (int k = 0; k < j; ++k) dj -= W[j][k] * L[j][k];
     if (!(dj > 0)) return false;
     D[j] = dj;
     L[j][j] = 1.0;
+    const double inv = 1.0 / dj;
     for (int i = j + 1; i < 9; ++i) {
       double v = A[i][j];
-      for (int k = 0; k < j; ++k) v -= L[i][k] * L[j][k] * D[k];
-      L[i][j] = v / dj;
+      for (int k = 0; k < j; ++k) v -= W[i][k] * L[j][k];
+      W[i][j] = v;
+      L[i][j] = v * inv;
     }
   }
   return true;
@@ -107,22 +110,27 @@ bool ldlt9(const double (&A)[9][9], double (&L)[9][9], double (&D)[9]) {
 // (caller falls back to the full solver) when it cannot certify within a few iterations.
 bool smallest_pencil_eigenvalue_fast(const double (&M)[9][9], const double (&N)[9][9],
                                      const double* start, double* out, double* vec) {
-  constexpr double tol = 1e-4;  // relative, on the mean squared distance
+  constexpr double tol = 1e-4;       // relative, on the mean squared distance
+  constexpr double abs_tol = 1e-10;  // absolute, in units of s^2 (an RMS of 1e-5 extents)
   double L[9][9], D[9];
   if (!ldlt9(M, L, D)) return false;
   double x[9] = {1, 1, 1, 0.5, 0.5, 0.5, 0.25, 0.25, 0.25}, y[9];
   if (start)
     for (int i = 0; i < 9; ++i) x[i] = start[i];
+  // Each step: t = N x, y = M^-1 t. theta = (x.t) / (y.t) is an upper bound of the smallest
+  // eigenvalue (1/theta is a Rayleigh quotient of the pencil (M^-1, N^-1), whose largest
+  // eigenvalue is 1/lambda_min) and converges to it as x does.
   double rho = HUGE_VAL;
-  for (int it = 0; it < 12; ++it) {
+  for (int it = 0; it < 24; ++it) {
+    double t[9];
     for (int i = 0; i < 9; ++i) {
       double v = 0;
       for (int j = 0; j < 9; ++j) v += N[i][j] * x[j];
-      y[i] = v;
+      t[i] = v;
     }
-    // Solve M x = y: L z = y, D w = z, L^T x = w.
+    // Solve M y = t: L z = t, D w = z, L^T y = w.
     for (int i = 0; i < 9; ++i) {
-      double v = y[i];
+      double v = t[i];
       for (int k = 0; k < i; ++k) v -= L[i][k] * y[k];
       y[i] = v;
     }
@@ -132,23 +140,28 @@ bool smallest_pencil_eigenvalue_fast(const double (&M)[9][9], const double (&N)[
       for (int k = i + 1; k < 9; ++k) v -= L[k][i] * y[k];
       y[i] = v;
     }
-    double num = 0, den = 0, nrm = 0;
-    for (int i = 0; i < 9; ++i) nrm += y[i] * y[i];
+    double xt = 0, yt = 0, nrm = 0;
+    for (int i = 0; i < 9; ++i) {
+      xt += x[i] * t[i];
+      yt += y[i] * t[i];
+      nrm += y[i] * y[i];
+    }
+    if (!(yt > 0) || !(nrm > 0)) return false;
+    const double r = xt / yt;
     nrm = 1.0 / std::sqrt(nrm);
     for (int i = 0; i < 9; ++i) x[i] = y[i] * nrm;
-    for (int i = 0; i < 9; ++i) {
-      double mi = 0, ni = 0;
-      for (int j = 0; j < 9; ++j) {
-        mi += M[i][j] * x[j];
-        ni += N[i][j] * x[j];
-      }
-      num += x[i] * mi;
-      den += x[i] * ni;
-    }
-    const double r = num / den;
-    const bool settled = it >= 2 && std::abs(rho - r) <= 0.1 * tol * r;
+    const bool settled = it >= 1 && std::abs(rho - r) <= 0.1 * (tol * r + abs_tol);
     rho = r;
     if (settled) break;
+  }
+  // lambda_min >= 0 (M is positive semi-definite), so an upper bound below abs_tol is certified
+  // absolutely. This is the common case on planar and exactly-quadric regions, where a whole
+  // family of quadrics fits and inverse iteration converges slowly in relative terms.
+  if (rho >= 0 && rho <= abs_tol) {
+    *out = rho;
+    if (vec)
+      for (int i = 0; i < 9; ++i) vec[i] = x[i];
+    return true;
   }
   if (!(rho >= 0) || !std::isfinite(rho)) return false;
   double S[9][9];
@@ -302,7 +315,8 @@ FitResult fit_taubin(const Moments& moments, const FitOptions& options) {
     int n = 0;
     for (int d = 0; d <= 4; ++d) {
       const int count = (d + 1) * (d + 2) / 2;
-      for (int k = 0; k < count; ++k, ++n) mu[n] = c.m[n] * inv[d] / area;
+      const double f = inv[d] / area;
+      for (int k = 0; k < count; ++k, ++n) mu[n] = c.m[n] * f;
     }
   }
   const Tables& t = tables();

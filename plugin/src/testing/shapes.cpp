@@ -38,7 +38,6 @@ Soup revolution(const std::vector<std::pair<double, double>>& profile, int segme
       const int a = at(i, j), b = at(i, j + 1), c = at(i + 1, j + 1), d = at(i + 1, j);
       if (profile[i].first != 0) s.triangles.emplace_back(a, b, c);
       if (profile[i + 1].first != 0) s.triangles.emplace_back(a, c, d);
-      if (profile[i].first == 0 && profile[i + 1].first == 0) continue;
     }
   }
   // Flat caps where the profile does not end on the axis.
@@ -83,20 +82,48 @@ Soup sphere(double radius, int triangles) {
 }
 
 Soup flat_bottle(int triangles) {
-  // Profile: flat bottom, straight body, a shoulder (quarter cosine), a straight neck, flat top.
-  auto r_of = [](double z) {
-    const double body = 0.035, neck = 0.014;
+  // Profile by arc length: the flat bottom disk (from the axis out), the straight body, a
+  // shoulder (half cosine), a straight neck, and the flat top disk (back to the axis). Sampling
+  // the whole profile uniformly puts rings on both flat disks, so they hold their share of the
+  // triangles (about 17 % of the surface here), exactly planar.
+  const double body = 0.035, neck = 0.014, h = 0.22;
+  auto r_side = [&](double z) {
     if (z < 0.15) return body;
     if (z < 0.19) return neck + (body - neck) * 0.5 * (1 + std::cos(M_PI * (z - 0.15) / 0.04));
     return neck;
   };
-  // rows * segments * 2 ~ triangles with segments ~ 2 rows: rows ~ sqrt(triangles / 4).
-  const int rows = std::max(4, static_cast<int>(std::lround(std::sqrt(triangles / 4.0))));
-  const int segments = std::max(6, (triangles - 0) / (2 * rows + 2) );
+  // Dense polyline of the profile, then resampled uniformly by arc length.
+  std::vector<std::pair<double, double>> dense;
+  const int nd = 4000;
+  for (int i = 0; i <= nd; ++i) dense.emplace_back(body * i / nd, 0.0);
+  for (int i = 1; i <= nd; ++i) {
+    const double z = h * i / nd;
+    dense.emplace_back(r_side(z), z);
+  }
+  for (int i = nd - 1; i >= 0; --i) dense.emplace_back(neck * i / nd, h);
+  std::vector<double> arc(dense.size(), 0.0);
+  for (std::size_t i = 1; i < dense.size(); ++i)
+    arc[i] = arc[i - 1] + std::hypot(dense[i].first - dense[i - 1].first,
+                                     dense[i].second - dense[i - 1].second);
+  // A ring at distance r from the axis with spacing ds: about 2 pi r / ds segments; use one
+  // segment count for all rings (a regular grid in (arc, angle)); 2 * rows * segments triangles.
+  const int rows = std::max(6, static_cast<int>(std::lround(std::sqrt(triangles / 3.0))));
+  const int segments = std::max(6, triangles / (2 * rows));
   std::vector<std::pair<double, double>> prof;
+  std::size_t j = 0;
   for (int i = 0; i <= rows; ++i) {
-    const double z = 0.22 * i / rows;
-    prof.emplace_back(r_of(z), z);
+    const double s = arc.back() * i / rows;
+    while (j + 1 < arc.size() && arc[j + 1] < s) ++j;
+    if (i == 0) { prof.emplace_back(0.0, 0.0); continue; }
+    if (i == rows) { prof.emplace_back(0.0, h); continue; }
+    const double t = (s - arc[j]) / std::max(1e-300, arc[j + 1] - arc[j]);
+    prof.emplace_back(dense[j].first + t * (dense[j + 1].first - dense[j].first),
+                      dense[j].second + t * (dense[j + 1].second - dense[j].second));
+  }
+  // Exactly flat: snap the disks' heights.
+  for (auto& [r, z] : prof) {
+    if (std::abs(z) < 1e-12) z = 0.0;
+    if (std::abs(z - h) < 1e-12) z = h;
   }
   return revolution(prof, segments);
 }

@@ -43,3 +43,9 @@ set_tests_properties(bus_crossprocess PROPERTIES ENVIRONMENT "${_qg_py_env}" TIM
 add_test(NAME models_python
   COMMAND ${_qg_pytest} "${PROJECT_SOURCE_DIR}/models/test_models.py")
 set_tests_properties(models_python PROPERTIES ENVIRONMENT "${_qg_py_env}" TIMEOUT 300)
+
+# The approximation of the bundled objects gives the expected surface types (real CLI, real models).
+add_test(NAME models_approximation
+  COMMAND ${_qg_pytest} "${CMAKE_CURRENT_SOURCE_DIR}/python/test_models_approximation.py")
+set_tests_properties(models_approximation PROPERTIES
+  ENVIRONMENT "${_qg_py_env};QG_APPROX=$<TARGET_FILE:quadgrasp_approx>" TIMEOUT 300)

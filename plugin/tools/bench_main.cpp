@@ -1,6 +1,7 @@
 // quadgrasp_bench: the benchmark table of DESIGN.md section 7 (this issue: clustering).
-// Prints one table and, with --json PATH, writes the figures as one JSON object (keys merged into
-// an existing file so later stages can add theirs). Medians of 5 runs, one thread.
+// Prints one table and, with --json PATH, writes the figures as one JSON object (scripts/bench
+// merges them into an existing file so later stages can add theirs). Medians of 5 runs, one
+// thread.
 //   cluster_s.{1000,10000,100000}   worst over the bench meshes, seconds (build of the merge tree
 //                                    plus the cut at 10 mm)
 //   cluster_s_by_mesh.<mesh>.<n>    per mesh
@@ -23,7 +24,6 @@
 #include <cstring>
 #include <fstream>
 #include <iostream>
-#include <sstream>
 #include <string>
 #include <vector>
 
@@ -70,13 +70,6 @@ double peak_mb(const std::string& kind, int triangles) {
   struct rusage ru {};
   if (wait4(pid, &status, 0, &ru) < 0 || !WIFEXITED(status) || WEXITSTATUS(status) != 0) return -1;
   return ru.ru_maxrss / 1024.0;  // kB -> MB
-}
-
-std::string read_file(const std::string& path) {
-  std::ifstream in(path);
-  std::stringstream ss;
-  ss << in.rdbuf();
-  return ss.str();
 }
 
 }  // namespace
@@ -160,11 +153,9 @@ int main(int argc, char** argv) {
   }
   if (peak_worst > 0) std::printf("\ncluster_peak_mb (100k, worst mesh): %.0f\n", peak_worst);
   if (!json_path.empty()) {
-    // Merge with an existing file: keep other stages' keys (a flat top-level object per stage).
+    // This program writes its own keys only; scripts/bench merges them into an existing file so
+    // that the keys of other stages' benchmarks are kept.
     Json out = Json::object();
-    const std::string prev = read_file(json_path);
-    if (!prev.empty())
-      std::fprintf(stderr, "quadgrasp_bench: replacing the clustering keys in %s\n", json_path.c_str());
     out.set("cluster_s", worst);
     out.set("cluster_s_by_mesh", by_mesh);
     out.set("cluster_triangles", tri_counts);

@@ -43,6 +43,8 @@ const char* kUsage =
     "  --out DIR         write <object>_<level>mm.ply (faces coloured by cluster) into DIR\n"
     "  --json PATH       write every number as JSON to PATH ('-' for stdout)\n"
     "  --max-triangles N refuse meshes with more triangles (default 2000000)\n"
+    "  --tie-band B      merge costs within a factor 1+B count as ties, smaller merge first\n"
+    "                    (default 0.2; 0 = strict cheapest-first order)\n"
     "  --models-dir DIR  where the bundled models are (default: the source tree's models/)\n"
     "  -q, --quiet       no table\n"
     "colours in the PLY: ellipsoids red/orange, elliptic cylinders blue, one-sheet hyperboloids\n"
@@ -83,6 +85,7 @@ int main(int argc, char** argv) {
   std::string scale_opt;
   std::size_t max_tris = MeshLoadOptions{}.max_triangles;
   bool quiet = false;
+  ClusterOptions cluster_options;
   if (const char* e = std::getenv("QG_MODELS_DIR")) models_dir = e;
   for (int i = 1; i < argc; ++i) {
     const std::string a = argv[i];
@@ -111,6 +114,10 @@ int main(int argc, char** argv) {
       const double n = parse_number(a, value(a));
       if (!(n >= 1)) usage_error("--max-triangles must be at least 1");
       max_tris = static_cast<std::size_t>(n);
+    } else if (a == "--tie-band") {
+      const double b = parse_number(a, value(a));
+      if (!(b >= 0) || b > 10) usage_error("--tie-band must be between 0 and 10, got " + std::to_string(b));
+      cluster_options.tie_band = b;
     } else if (a == "-q" || a == "--quiet") {
       quiet = true;
     } else if (!a.empty() && a[0] == '-') {
@@ -172,7 +179,7 @@ int main(int argc, char** argv) {
           .set("closed", mesh.report.closed())
           .set("shells", static_cast<long>(mesh.report.shells));
       const auto t0 = std::chrono::steady_clock::now();
-      const MergeTree tree = build_merge_tree(mesh);
+      const MergeTree tree = build_merge_tree(mesh, cluster_options);
       const double tree_s =
           std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
       rec.set("cluster_s", tree_s);

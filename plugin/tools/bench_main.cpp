@@ -8,7 +8,8 @@
 //   cluster_peak_mb                 peak resident memory of a process that loads and clusters
 //                                    the 100k-triangle mesh (worst mesh), MB
 //   cluster_baselines               the same clustering at 1k and 10k (a) with the full eigen-
-//                                    solver for every candidate, (b) without the tie rule
+//                                    solver for every candidate, (b) in strict cost order (no tie
+//                                    rules: tie_floor = tie_band = 0)
 #include "clustering/cluster.hpp"
 #include "json.hpp"
 #include "mesh/mesh.hpp"
@@ -125,12 +126,13 @@ int main(int argc, char** argv) {
   // the full eigen-solver, (2) without the tie rule.
   Json base = Json::object();
   if (baseline) {
-    std::printf("\nbaselines (same run): full eigen-solver per candidate; no tie rule (tie_floor 0)\n");
+    std::printf("\nbaselines (same run): full eigen-solver per candidate; strict order (no tie rules)\n");
     std::printf("%-12s %10s %12s %12s %8s %12s %8s\n", "mesh", "triangles", "cluster_s",
-                "full_solv_s", "speedup", "no_tie_s", "ratio");
+                "full_solv_s", "speedup", "strict_s", "ratio");
     ClusterOptions full, none;
     full.full_solver = true;
     none.tie_floor = 0.0;
+    none.tie_band = 0.0;
     for (const std::string& kind : kinds) {
       Json per = Json::object();
       for (std::size_t i = 0; i < sizes.size() && sizes[i] <= 10000; ++i) {
@@ -146,7 +148,7 @@ int main(int argc, char** argv) {
                     q, f, f / q, n, n / q);
         per.set(std::to_string(sizes[i]),
                 Json(Json::Object{{"cluster_s", q}, {"full_solver_s", f}, {"speedup_vs_full_solver", f / q},
-                                  {"no_tie_rule_s", n}, {"ratio_no_tie_rule", n / q}}));
+                                  {"strict_order_s", n}, {"ratio_strict_order", n / q}}));
       }
       base.set(kind, per);
     }

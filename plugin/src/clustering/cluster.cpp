@@ -3,6 +3,7 @@
 #include "quadric/fit.hpp"
 
 #include <algorithm>
+#include <cmath>
 #include <cassert>
 #include <queue>
 #include <stdexcept>
@@ -29,6 +30,13 @@ struct Later {
 
 }  // namespace
 
+double merge_priority(double cost, double floor, double band) {
+  const double c = std::max(cost, floor);
+  if (!(band > 0) || !std::isfinite(c) || !(floor > 0)) return c;
+  const double lb = std::log1p(band);
+  return floor * std::exp(lb * std::floor(std::log(c / floor) / lb + 1e-12));
+}
+
 MergeTree build_merge_tree(const Mesh& mesh, const ClusterOptions& options) {
   MergeTree t;
   const int F = static_cast<int>(mesh.num_faces());
@@ -43,6 +51,7 @@ MergeTree build_merge_tree(const Mesh& mesh, const ClusterOptions& options) {
     t.nodes_[f].area = t.moments_[f].area();
   }
   const double floor = options.tie_floor * mesh.bbox_diagonal();
+  auto band_key = [&](double err) { return merge_priority(err, floor, options.tie_band); };
   FitOptions eval_only;
   eval_only.want_quadric = options.full_solver;
 
@@ -96,11 +105,11 @@ MergeTree build_merge_tree(const Mesh& mesh, const ClusterOptions& options) {
     }
     // A merge that cannot be fitted (degenerate moments) is the most expensive, never skipped.
     const double err = fit.ok ? fit.rms_distance : HUGE_VAL;
-    heap.push({std::max(err, floor), m.area(), err, std::min(a, b), std::max(a, b), slot});
+    heap.push({band_key(err), m.area(), err, std::min(a, b), std::max(a, b), slot});
   };
   // Two triangles always lie on one quadric (the pair of their planes): error exactly 0.
   for (const auto& [f, g] : mesh.face_pairs)
-    heap.push({floor, t.moments_[f].area() + t.moments_[g].area(), 0.0, f, g});
+    heap.push({band_key(0.0), t.moments_[f].area() + t.moments_[g].area(), 0.0, f, g});
 
   std::vector<int> merged;
   while (!heap.empty()) {
@@ -131,7 +140,8 @@ MergeTree build_merge_tree(const Mesh& mesh, const ClusterOptions& options) {
     t.nodes_[c.a].parent = n;
     t.nodes_[c.b].parent = n;
     t.step_node_.push_back(n);
-    t.step_cost_.push_back(c.key);
+    t.step_cost_.push_back(std::max(c.error, floor));
+    t.step_key_.push_back(c.key);
     rep.push_back(n);
     rep[c.a] = n;
     rep[c.b] = n;

@@ -6,11 +6,12 @@
 // Greedy: every pair of adjacent clusters is a candidate merge whose cost is the Taubin RMS
 // distance of the merged cluster's quadric (fit from summed moments, no pass over triangles).
 // The cheapest merge is taken first from a priority queue; candidates made stale by an earlier
-// merge are discarded when popped. Costs below `tie_floor` (relative to the mesh's bounding-box
-// diagonal) count as equal and are taken smallest merged area first: on exactly flat or
-// exactly quadric regions every merge costs ~0, and taking the smallest first keeps the tree
-// balanced instead of letting one cluster swallow its neighbours one triangle at a time
-// (which costs a re-evaluation of its whole boundary per triangle).
+// merge are discarded when popped. Ties: costs below `tie_floor` (relative to the mesh's
+// bounding-box diagonal), and costs in the same band of a geometric grid of ratio 1 + tie_band,
+// count as equal and are taken smallest merged area first. On exactly flat or exactly quadric
+// regions (a tessellated sphere) every merge costs about the same, and without the rule one
+// cluster swallows its neighbours one small piece at a time, re-evaluating its whole boundary
+// each time; with it the tree stays balanced (docs/method.md, section 4).
 #pragma once
 
 #include "mesh/mesh.hpp"
@@ -23,6 +24,9 @@ namespace quadgrasp {
 struct ClusterOptions {
   /// Merge costs below tie_floor * bbox diagonal are equal; ties go to the smaller merge.
   double tie_floor = 1e-6;
+  /// Costs in the same band of a geometric grid of ratio 1 + tie_band count as equal too (the
+  /// smaller merge first). 0 = strict cost order.
+  double tie_band = 0.2;
   /// Evaluate every candidate merge with the full eigen-solver instead of the certified inverse
   /// iteration (same costs within 1e-4; slower). For benchmarks and tests.
   bool full_solver = false;
@@ -51,8 +55,10 @@ class MergeTree {
   const std::vector<MergeNode>& nodes() const { return nodes_; }
   const MergeNode& node(int i) const { return nodes_[i]; }
   const Moments& moments(int i) const { return moments_[i]; }
-  /// The cost with which merge i was taken (max(error, floor)).
+  /// The cost of merge i: max(error of the merged fit, floor).
   double step_cost(int i) const { return step_cost_[i]; }
+  /// The priority key merge i was taken with (the lower edge of its cost band).
+  double step_key(int i) const { return step_key_[i]; }
   int step_node(int i) const { return step_node_[i]; }
 
   /// The clustering after the first `steps` merges.
@@ -77,8 +83,13 @@ class MergeTree {
   std::vector<Moments> moments_;
   std::vector<int> step_node_;
   std::vector<double> step_cost_;
+  std::vector<double> step_key_;
   long evaluations_ = 0;
 };
+
+/// The priority key of a merge of cost `cost` (m): max(cost, floor) rounded down to its band of
+/// the geometric grid floor * (1 + band)^k. Equal keys are ties (taken smallest area first).
+double merge_priority(double cost, double floor, double band);
 
 /// Run the greedy merging to the end (one cluster per shell). Single-threaded, deterministic.
 MergeTree build_merge_tree(const Mesh& mesh, const ClusterOptions& options = {});

@@ -142,7 +142,9 @@ TEST(ClusterTest, CountsFallMonotonicallyAndEveryFaceHasOneCluster) {
 }
 
 // The tree is what the greedy algorithm does: replay it with a brute-force search over all
-// adjacent pairs at every step, recomputing each merged fit from the triangles themselves.
+// adjacent pairs at every step, recomputing each merged fit from the triangles themselves. The
+// merge taken is in the cheapest cost band (ties within a band go to the smaller merge), and
+// with strict ordering (tie_band = 0) it is the cheapest merge.
 TEST(ClusterTest, MergeOrderIsGreedyAndMomentsAreAdditive) {
   const Mesh mesh = to_mesh(testing::sphere(0.04, 120), "small sphere");
   // Perturb to break exact ties.
@@ -150,7 +152,6 @@ TEST(ClusterTest, MergeOrderIsGreedyAndMomentsAreAdditive) {
   std::vector<Eigen::Vector3d> v = mesh.vertices;
   for (auto& p : v) p *= 1.0 + 0.03 * testing::uniform(rng, -1, 1);
   const Mesh m2 = build_mesh(v, mesh.triangles, "bumpy sphere");
-  const MergeTree tree = build_merge_tree(m2);
   auto fit_faces = [&](const std::vector<int>& faces) {
     Moments m;
     bool first = true;
@@ -163,29 +164,39 @@ TEST(ClusterTest, MergeOrderIsGreedyAndMomentsAreAdditive) {
     return fit_taubin(m, {1e-12, false}).rms_distance;
   };
   const double floor = 1e-6 * m2.bbox_diagonal();
-  for (int step = 0; step < tree.num_steps(); step += 7) {
-    const Cut cut = tree.cut_at_step(step);
-    // Cheapest adjacent pair by brute force.
-    std::set<std::pair<int, int>> pairs;
-    for (const auto& [f, g] : m2.face_pairs) {
-      const int a = cut.face_cluster[f], b = cut.face_cluster[g];
-      if (a != b) pairs.insert({std::min(a, b), std::max(a, b)});
-    }
-    double best = HUGE_VAL;
-    for (const auto& [a, b] : pairs) {
-      std::vector<int> faces = tree.faces_of(cut.nodes[a]);
-      const std::vector<int> fb = tree.faces_of(cut.nodes[b]);
-      faces.insert(faces.end(), fb.begin(), fb.end());
-      best = std::min(best, std::max(floor, fit_faces(faces)));
-    }
-    // Error-only fits are certified to 1e-4 relative, and near zero carry the ridge's noise
-    // (below 1e-4 x extent; see FitOptions).
-    const double tol = 1e-4 * best + 1e-4 * std::sqrt(tree.moments(tree.step_node(step)).mean_sq_radius());
-    EXPECT_NEAR(tree.step_cost(step), best, tol) << "step " << step;
+  for (double band : {0.0, 0.2}) {
+    ClusterOptions opt;
+    opt.tie_band = band;
+    const MergeTree tree = build_merge_tree(m2, opt);
+    for (int step = 0; step < tree.num_steps(); step += 7) {
+      const Cut cut = tree.cut_at_step(step);
+      std::set<std::pair<int, int>> pairs;
+      for (const auto& [f, g] : m2.face_pairs) {
+        const int a = cut.face_cluster[f], b = cut.face_cluster[g];
+        if (a != b) pairs.insert({std::min(a, b), std::max(a, b)});
+      }
+      double best = HUGE_VAL;
+      for (const auto& [a, b] : pairs) {
+        std::vector<int> faces = tree.faces_of(cut.nodes[a]);
+        const std::vector<int> fb = tree.faces_of(cut.nodes[b]);
+        faces.insert(faces.end(), fb.begin(), fb.end());
+        best = std::min(best, std::max(floor, fit_faces(faces)));
+      }
+      // Error-only fits are certified to 1e-4 relative, and near zero carry the ridge's noise
+      // (below 1e-4 x extent; see FitOptions).
+      const double tol = 1e-4 * best + 1e-4 * std::sqrt(tree.moments(tree.step_node(step)).mean_sq_radius());
+      if (band == 0.0) {
+        EXPECT_NEAR(tree.step_cost(step), best, tol) << "step " << step;
+      } else {
+        EXPECT_NEAR(tree.step_key(step), merge_priority(best, floor, band), tol)
+            << "step " << step << ": cost " << tree.step_cost(step) << ", cheapest " << best;
+        EXPECT_LT(tree.step_cost(step), (1 + band) * best + tol) << "step " << step;
+      }
     // The node made at this step has the error of a fit from its own triangles.
-    const int n = tree.step_node(step);
-    EXPECT_NEAR(tree.node(n).error, fit_faces(tree.faces_of(n)),
-                1e-4 * tree.node(n).error + 1e-4 * std::sqrt(tree.moments(n).mean_sq_radius()));
+      const int n = tree.step_node(step);
+      EXPECT_NEAR(tree.node(n).error, fit_faces(tree.faces_of(n)),
+                  1e-4 * tree.node(n).error + 1e-4 * std::sqrt(tree.moments(n).mean_sq_radius()));
+    }
   }
 }
 

@@ -46,64 +46,9 @@ double Quadric::distance(const Eigen::Vector3d& x) const {
 
 namespace {
 
-// Exponents of the fitted monomials p = [x^2 y^2 z^2 xy yz zx x y z 1].
-constexpr int kExp[10][3] = {{2, 0, 0}, {0, 2, 0}, {0, 0, 2}, {1, 1, 0}, {0, 1, 1},
-                             {1, 0, 1}, {1, 0, 0}, {0, 1, 0}, {0, 0, 1}, {0, 0, 0}};
+#include "quadric/taubin_matrices.inc"
 
-struct Tables {
-  int M[10][10];  // moment index of p_i p_j
-  // N_ij = sum over terms of coef * moment[idx].
-  struct Term {
-    int idx;
-    double coef;
-  };
-  std::array<std::array<std::array<Term, 3>, 9>, 9> N{};
-  int nterms[9][9] = {};
-  Tables() {
-    for (int i = 0; i < 10; ++i)
-      for (int j = 0; j < 10; ++j)
-        M[i][j] = moment_index(kExp[i][0] + kExp[j][0], kExp[i][1] + kExp[j][1],
-                               kExp[i][2] + kExp[j][2]);
-    for (int i = 0; i < 9; ++i)
-      for (int j = 0; j < 9; ++j)
-        for (int d = 0; d < 3; ++d) {
-          const int ei = kExp[i][d], ej = kExp[j][d];
-          if (ei == 0 || ej == 0) continue;
-          int e[3];
-          for (int k = 0; k < 3; ++k) e[k] = kExp[i][k] + kExp[j][k];
-          e[d] -= 2;
-          N[i][j][nterms[i][j]++] = {moment_index(e[0], e[1], e[2]), double(ei * ej)};
-        }
-  }
-};
-
-const Tables& tables() {
-  static const Tables t;
-  return t;
-}
-
-
-
-// LDL^T of a symmetric 9x9 without pivoting; false unless every pivot is positive, i.e. unless
-// the matrix is positive definite (Sylvester's criterion in its LDL^T form).
-bool ldlt9(const double (&A)[9][9], double (&L)[9][9], double (&D)[9]) {
-  double W[9][9];  // W[i][k] = L[i][k] * D[k]
-  for (int j = 0; j < 9; ++j) {
-    double dj = A[j][j];
-    for (int k = 0; k < j; ++k) dj -= W[j][k] * L[j][k];
-    if (!(dj > 0)) return false;
-    D[j] = dj;
-    L[j][j] = 1.0;
-    const double inv = 1.0 / dj;
-    for (int i = j + 1; i < 9; ++i) {
-      double v = A[i][j];
-      for (int k = 0; k < j; ++k) v -= W[i][k] * L[j][k];
-      W[i][j] = v;
-      L[i][j] = v * inv;
-    }
-  }
-  return true;
-}
+#include "quadric/ldlt9.inc"
 
 // Smallest eigenvalue of (M, N) by inverse iteration, certified: the Rayleigh quotient rho is an
 // upper bound, and M - rho (1 - tol) N positive definite proves the lower bound. Returns false
@@ -128,18 +73,7 @@ bool smallest_pencil_eigenvalue_fast(const double (&M)[9][9], const double (&N)[
       for (int j = 0; j < 9; ++j) v += N[i][j] * x[j];
       t[i] = v;
     }
-    // Solve M y = t: L z = t, D w = z, L^T y = w.
-    for (int i = 0; i < 9; ++i) {
-      double v = t[i];
-      for (int k = 0; k < i; ++k) v -= L[i][k] * y[k];
-      y[i] = v;
-    }
-    for (int i = 0; i < 9; ++i) y[i] /= D[i];
-    for (int i = 8; i >= 0; --i) {
-      double v = y[i];
-      for (int k = i + 1; k < 9; ++k) v -= L[k][i] * y[k];
-      y[i] = v;
-    }
+    ldlt9_solve(L, D, t, y);  // M y = t
     double xt = 0, yt = 0, nrm = 0;
     for (int i = 0; i < 9; ++i) {
       xt += x[i] * t[i];
@@ -319,19 +253,10 @@ FitResult fit_taubin(const Moments& moments, const FitOptions& options) {
       for (int k = 0; k < count; ++k, ++n) mu[n] = c.m[n] * f;
     }
   }
-  const Tables& t = tables();
   double mq[9], Ma[9][9], Na[9][9];
-  for (int i = 0; i < 9; ++i) mq[i] = mu[t.M[i][9]];
+  taubin_matrices(mu.data(), Ma, Na, mq);
   double trace = 0;
-  for (int i = 0; i < 9; ++i)
-    for (int j = i; j < 9; ++j) {
-      // Eliminating the constant coefficient: c = -mq . b, M' = Mqq - mq mq^T (mu[0] = 1).
-      Ma[i][j] = Ma[j][i] = mu[t.M[i][j]] - mq[i] * mq[j];
-      double v = 0;
-      for (int k = 0; k < t.nterms[i][j]; ++k) v += t.N[i][j][k].coef * mu[t.N[i][j][k].idx];
-      Na[i][j] = Na[j][i] = v;
-      if (i == j) trace += v;
-    }
+  for (int i = 0; i < 9; ++i) trace += Na[i][i];
   const double ridge = options.ridge * (trace / 9.0);
   for (int i = 0; i < 9; ++i) {
     Ma[i][i] += ridge;

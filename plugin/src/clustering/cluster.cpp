@@ -83,8 +83,14 @@ MergeTree build_merge_tree(const Mesh& mesh, const ClusterOptions& options) {
   std::vector<TaubinVector> vec(F);
   std::vector<TaubinVector> pool;
   std::vector<int> free_slots;
+  // The frame of a merge is its larger part's (by area, then by id): candidates are evaluated
+  // and merged nodes stored in it, so a candidate's solution vector fits the node it makes.
+  auto larger_first = [&](int& a, int& b) {
+    const double aa = t.moments_[a].area(), ab = t.moments_[b].area();
+    if (aa < ab || (aa == ab && a > b)) std::swap(a, b);
+  };
   auto push_pair = [&](int a, int b) {
-    if (t.moments_[a].area() < t.moments_[b].area()) std::swap(a, b);  // a: the larger
+    larger_first(a, b);
     const Moments m = merge_about_first(t.moments_[a], t.moments_[b]);
     FitOptions o = eval_only;
     o.warm_start = &vec[a];
@@ -127,8 +133,8 @@ MergeTree build_merge_tree(const Mesh& mesh, const ClusterOptions& options) {
     {
       // Moments about the larger part's origin (the frame its candidates were evaluated in),
       // and the merged fit's vector for the next warm starts.
-      const bool a_larger = t.moments_[c.a].area() >= t.moments_[c.b].area();
-      const int big = a_larger ? c.a : c.b, small = a_larger ? c.b : c.a;
+      int big = c.a, small = c.b;
+      larger_first(big, small);
       t.moments_.push_back(merge_about_first(t.moments_[big], t.moments_[small]));
       // The candidate was evaluated in exactly this frame (the larger part's origin).
       vec.push_back(c.vec >= 0 ? pool[c.vec] : TaubinVector{});

@@ -104,6 +104,7 @@ int main(int argc, char** argv) {
     for (int n : sizes) {
       const Mesh mesh = bench_mesh(kinds[k], n);
       std::vector<double> t;
+      time_cluster(mesh, {});  // warm-up, not timed
       for (int r = 0; r < runs; ++r) t.push_back(time_cluster(mesh, {}));
       const double m = median(t);
       med[k].push_back(m);

@@ -50,9 +50,10 @@ namespace {
 
 #include "quadric/ldlt9.inc"
 
-// Smallest eigenvalue of (M, N) by inverse iteration, certified: the Rayleigh quotient rho is an
-// upper bound, and M - rho (1 - tol) N positive definite proves the lower bound. Returns false
-// (caller falls back to the full solver) when it cannot certify within a few iterations.
+// Smallest eigenvalue of (M, N) by inverse iteration, certified: the iterate's quotient theta
+// (`rho` below) is an upper bound, and M - theta (1 - tol) N positive definite proves the lower
+// bound. Returns false (the caller falls back to smallest_pencil_eigenvalue) when it cannot
+// certify within 24 iterations.
 bool smallest_pencil_eigenvalue_fast(const double (&M)[9][9], const double (&N)[9][9],
                                      const double* start, double* out, double* vec) {
   constexpr double tol = 1e-4;       // relative, on the mean squared distance
@@ -111,9 +112,9 @@ bool smallest_pencil_eigenvalue_fast(const double (&M)[9][9], const double (&N)[
 
 // Smallest eigenvalue of the symmetric pencil (M, N), N positive definite, for n = 9: Cholesky
 // N = L L^T, C = L^-1 M L^-T, Householder tridiagonalisation of C and implicit QL on the
-// tridiagonal (eigenvalues only). Hand-written for the fixed size: the clustering evaluates it
-// for every candidate merge, and this is ~5x faster than the general solver. Returns false when
-// N is not positive definite.
+// tridiagonal (eigenvalues only). Hand-written for the fixed size; the fallback of the certified
+// iteration, and the error-only path when FitOptions::certified_iteration is off. Returns false
+// when N is not positive definite.
 bool smallest_pencil_eigenvalue(const double (&M)[9][9], const double (&N)[9][9], double* out) {
   constexpr int n = 9;
   double L[n][n] = {};
@@ -276,7 +277,8 @@ FitResult fit_taubin(const Moments& moments, const FitOptions& options) {
       sp = start;
     }
     double vec[9];
-    const bool fast = smallest_pencil_eigenvalue_fast(Ma, Na, sp, &lambda, vec);
+    const bool fast =
+        options.certified_iteration && smallest_pencil_eigenvalue_fast(Ma, Na, sp, &lambda, vec);
     if (!fast && !smallest_pencil_eigenvalue(Ma, Na, &lambda)) return r;
     if (options.vector_out) {
       options.vector_out->valid = fast;

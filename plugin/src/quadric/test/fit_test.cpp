@@ -261,6 +261,14 @@ TEST(FitTest, ErrorOnlyPathAgreesWithFullSolver) {
     if (!full.ok) continue;
     EXPECT_NEAR(quick.rms_distance, full.rms_distance, 1e-4 * full.rms_distance + 1e-4 * full.extent)
         << "trial " << trial;
+    FitOptions ql = fast;
+    ql.certified_iteration = false;
+    ql.vector_out = nullptr;
+    // The fallback reports the ridged eigenvalue (no exact quotient without the ridge): the
+    // same documented noise near zero, below 1e-4 x extent.
+    EXPECT_NEAR(fit_taubin(m, ql).rms_distance, full.rms_distance,
+                1e-6 * full.rms_distance + 1e-4 * full.extent)
+        << "fallback solver, trial " << trial;
     if (v.valid) {  // warm start from its own solution: same answer
       fast.vector_out = nullptr;
       fast.warm_start = &v;

@@ -49,3 +49,9 @@ add_test(NAME models_approximation
   COMMAND ${_qg_pytest} "${CMAKE_CURRENT_SOURCE_DIR}/python/test_models_approximation.py")
 set_tests_properties(models_approximation PROPERTIES
   ENVIRONMENT "${_qg_py_env};QG_APPROX=$<TARGET_FILE:quadgrasp_approx>" TIMEOUT 300)
+
+# The main job's command line: errors, exit codes, JSON and PLY output.
+add_test(NAME approx_cli
+  COMMAND ${_qg_pytest} "${CMAKE_CURRENT_SOURCE_DIR}/python/test_approx_cli.py")
+set_tests_properties(approx_cli PROPERTIES
+  ENVIRONMENT "${_qg_py_env};QG_APPROX=$<TARGET_FILE:quadgrasp_approx>" TIMEOUT 300)

@@ -55,3 +55,9 @@ add_test(NAME approx_cli
   COMMAND ${_qg_pytest} "${CMAKE_CURRENT_SOURCE_DIR}/python/test_approx_cli.py")
 set_tests_properties(approx_cli PROPERTIES
   ENVIRONMENT "${_qg_py_env};QG_APPROX=$<TARGET_FILE:quadgrasp_approx>" TIMEOUT 300)
+
+# The main job's pictures (scripts/render_clusters.py).
+add_test(NAME render_clusters
+  COMMAND ${_qg_pytest} "${CMAKE_CURRENT_SOURCE_DIR}/python/test_render_clusters.py")
+set_tests_properties(render_clusters PROPERTIES
+  ENVIRONMENT "${_qg_py_env};QG_APPROX=$<TARGET_FILE:quadgrasp_approx>;MPLBACKEND=Agg" TIMEOUT 300)

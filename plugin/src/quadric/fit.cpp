@@ -52,7 +52,7 @@ namespace {
 
 // Smallest eigenvalue of (M, N) by inverse iteration, certified: the iterate's quotient theta
 // (`rho` below) is an upper bound, and M - theta (1 - tol) N positive definite proves the lower
-// bound. Returns false (the caller falls back to smallest_pencil_eigenvalue) when it cannot
+// bound. Returns false (the caller falls back to solve_pencil) when it cannot
 // certify within 24 iterations.
 bool smallest_pencil_eigenvalue_fast(const double (&M)[9][9], const double (&N)[9][9],
                                      const double* start, double* out, double* vec) {
@@ -110,119 +110,27 @@ bool smallest_pencil_eigenvalue_fast(const double (&M)[9][9], const double (&N)[
   return true;
 }
 
-// Smallest eigenvalue of the symmetric pencil (M, N), N positive definite, for n = 9: Cholesky
-// N = L L^T, C = L^-1 M L^-T, Householder tridiagonalisation of C and implicit QL on the
-// tridiagonal (eigenvalues only). Hand-written for the fixed size; the fallback of the certified
-// iteration, and the error-only path when FitOptions::certified_iteration is off. Returns false
-// when N is not positive definite.
-bool smallest_pencil_eigenvalue(const double (&M)[9][9], const double (&N)[9][9], double* out) {
-  constexpr int n = 9;
-  double L[n][n] = {};
-  for (int j = 0; j < n; ++j) {
-    double d = N[j][j];
-    for (int k = 0; k < j; ++k) d -= L[j][k] * L[j][k];
-    if (!(d > 0)) return false;
-    const double ljj = std::sqrt(d);
-    L[j][j] = ljj;
-    const double inv = 1.0 / ljj;
-    for (int i = j + 1; i < n; ++i) {
-      double v = N[i][j];
-      for (int k = 0; k < j; ++k) v -= L[i][k] * L[j][k];
-      L[i][j] = v * inv;
+using Mat9 = Eigen::Matrix<double, 9, 9>;
+
+// The pencil (M, N), N positive definite, reduced to a standard symmetric problem with Eigen:
+// N = L L^T, C = L^-1 M L^-T. The fallback of the certified iteration, the error-only path when
+// FitOptions::certified_iteration is off, and the full fit (with eigenvectors). Returns false
+// when N is not positive definite or the solver fails.
+bool solve_pencil(const double (&M)[9][9], const double (&N)[9][9], bool vectors,
+                  Eigen::LLT<Mat9>* llt, Eigen::SelfAdjointEigenSolver<Mat9>* es) {
+  Mat9 Mr, Nr;
+  for (int i = 0; i < 9; ++i)
+    for (int j = 0; j < 9; ++j) {
+      Mr(i, j) = M[i][j];
+      Nr(i, j) = N[i][j];
     }
-  }
-  // Y = L^-1 M (forward substitution per column), then C = L^-1 Y^T (C symmetric).
-  double Y[n][n], C[n][n];
-  for (int c = 0; c < n; ++c)
-    for (int i = 0; i < n; ++i) {
-      double v = M[i][c];
-      for (int k = 0; k < i; ++k) v -= L[i][k] * Y[k][c];
-      Y[i][c] = v / L[i][i];
-    }
-  for (int c = 0; c < n; ++c)
-    for (int i = 0; i < n; ++i) {
-      double v = Y[c][i];
-      for (int k = 0; k < i; ++k) v -= L[i][k] * C[k][c];
-      C[i][c] = v / L[i][i];
-    }
-  for (int i = 0; i < n; ++i)
-    for (int j = 0; j < i; ++j) C[i][j] = C[j][i] = 0.5 * (C[i][j] + C[j][i]);
-  // Householder: C -> tridiagonal (d, e), e[i] couples i and i+1.
-  double d[n], e[n];
-  for (int k = 0; k < n - 2; ++k) {
-    double norm2 = 0;
-    for (int i = k + 1; i < n; ++i) norm2 += C[i][k] * C[i][k];
-    const double x0 = C[k + 1][k];
-    const double alpha = x0 > 0 ? -std::sqrt(norm2) : std::sqrt(norm2);
-    double v[n] = {};
-    for (int i = k + 1; i < n; ++i) v[i] = C[i][k];
-    v[k + 1] -= alpha;
-    double vn2 = 0;
-    for (int i = k + 1; i < n; ++i) vn2 += v[i] * v[i];
-    if (vn2 <= 1e-300) continue;
-    const double vinv = 1.0 / std::sqrt(vn2);
-    for (int i = k + 1; i < n; ++i) v[i] *= vinv;
-    double p[n] = {}, K = 0;
-    for (int i = k + 1; i < n; ++i) {
-      double s = 0;
-      for (int j = k + 1; j < n; ++j) s += C[i][j] * v[j];
-      p[i] = s;
-      K += v[i] * s;
-    }
-    double w[n] = {};
-    for (int i = k + 1; i < n; ++i) w[i] = 2 * p[i] - 2 * K * v[i];
-    for (int i = k + 1; i < n; ++i)
-      for (int j = k + 1; j < n; ++j) C[i][j] -= v[i] * w[j] + w[i] * v[j];
-    C[k + 1][k] = C[k][k + 1] = alpha;
-    for (int i = k + 2; i < n; ++i) C[i][k] = C[k][i] = 0;
-  }
-  for (int i = 0; i < n; ++i) d[i] = C[i][i];
-  for (int i = 0; i + 1 < n; ++i) e[i] = C[i + 1][i];
-  e[n - 1] = 0;
-  // Implicit QL with Wilkinson-like shifts (eigenvalues only).
-  for (int l = 0; l < n; ++l) {
-    int iter = 0, m;
-    do {
-      for (m = l; m < n - 1; ++m) {
-        const double dd = std::abs(d[m]) + std::abs(d[m + 1]);
-        if (std::abs(e[m]) <= 4e-16 * dd) break;
-      }
-      if (m != l) {
-        if (++iter > 60) return false;
-        double g = (d[l + 1] - d[l]) / (2.0 * e[l]);
-        double r = std::sqrt(g * g + 1.0);
-        g = d[m] - d[l] + e[l] / (g + (g >= 0 ? std::abs(r) : -std::abs(r)));
-        double s = 1, c = 1, p = 0;
-        int i;
-        for (i = m - 1; i >= l; --i) {
-          double f = s * e[i];
-          const double b = c * e[i];
-          r = std::sqrt(f * f + g * g);
-          e[i + 1] = r;
-          if (r == 0.0) {
-            d[i + 1] -= p;
-            e[m] = 0.0;
-            break;
-          }
-          s = f / r;
-          c = g / r;
-          g = d[i + 1] - p;
-          r = (d[i] - g) * s + 2.0 * c * b;
-          p = s * r;
-          d[i + 1] = g + p;
-          g = c * r - b;
-        }
-        if (r == 0.0 && i >= l) continue;
-        d[l] -= p;
-        e[l] = g;
-        e[m] = 0.0;
-      }
-    } while (m != l);
-  }
-  double mn = d[0];
-  for (int i = 1; i < n; ++i) mn = std::min(mn, d[i]);
-  *out = mn;
-  return true;
+  llt->compute(Nr);
+  if (llt->info() != Eigen::Success) return false;
+  Mat9 C = llt->matrixL().solve(Mr);
+  C = llt->matrixL().solve(C.transpose()).eval();
+  C = 0.5 * (C + C.transpose()).eval();
+  es->compute(C, vectors ? Eigen::ComputeEigenvectors : Eigen::EigenvaluesOnly);
+  return es->info() == Eigen::Success;
 }
 
 }  // namespace
@@ -279,7 +187,12 @@ FitResult fit_taubin(const Moments& moments, const FitOptions& options) {
     double vec[9];
     const bool fast =
         options.certified_iteration && smallest_pencil_eigenvalue_fast(Ma, Na, sp, &lambda, vec);
-    if (!fast && !smallest_pencil_eigenvalue(Ma, Na, &lambda)) return r;
+    if (!fast) {
+      Eigen::LLT<Mat9> llt;
+      Eigen::SelfAdjointEigenSolver<Mat9> es;
+      if (!solve_pencil(Ma, Na, false, &llt, &es)) return r;
+      lambda = es.eigenvalues()(0);
+    }
     if (options.vector_out) {
       options.vector_out->valid = fast;
       options.vector_out->origin = o;
@@ -291,22 +204,16 @@ FitResult fit_taubin(const Moments& moments, const FitOptions& options) {
     r.ok = true;
     return r;
   }
-  using Mat9 = Eigen::Matrix<double, 9, 9>;
   using Vec9 = Eigen::Matrix<double, 9, 1>;
-  Mat9 Mr, Nr;
+  Eigen::LLT<Mat9> llt;
+  Eigen::SelfAdjointEigenSolver<Mat9> es;
+  if (!solve_pencil(Ma, Na, true, &llt, &es)) return r;
+  Mat9 Mr, Nr;  // for the exact quotient below
   for (int i = 0; i < 9; ++i)
     for (int j = 0; j < 9; ++j) {
       Mr(i, j) = Ma[i][j];
       Nr(i, j) = Na[i][j];
     }
-  Eigen::LLT<Mat9> llt(Nr);
-  if (llt.info() != Eigen::Success) return r;
-  // C = L^-1 M' L^-T, symmetric.
-  Mat9 C = llt.matrixL().solve(Mr);
-  C = llt.matrixL().solve(C.transpose()).eval();
-  C = 0.5 * (C + C.transpose()).eval();
-  Eigen::SelfAdjointEigenSolver<Mat9> es(C, Eigen::ComputeEigenvectors);
-  if (es.info() != Eigen::Success) return r;
   r.mean_sq_distance = std::max(0.0, es.eigenvalues()(0)) * ms;
   r.rms_distance = std::sqrt(r.mean_sq_distance);
   r.ok = true;

@@ -61,8 +61,8 @@ struct FitOptions {
   const TaubinVector* warm_start = nullptr;
   /// Error-only fits: receives the solution vector when the fast path found it.
   TaubinVector* vector_out = nullptr;
-  /// Error-only fits: false skips the certified iteration and uses its fallback (Householder
-  /// tridiagonalisation + implicit QL) directly. For tests.
+  /// Error-only fits: false skips the certified iteration and uses its fallback (Eigen's
+  /// symmetric eigen-solver on the reduced pencil) directly. For tests.
   bool certified_iteration = true;
 };
 

@@ -3,7 +3,6 @@
 #include <Eigen/Geometry>
 
 #include <cassert>
-#include <vector>
 
 namespace quadgrasp {
 namespace {

@@ -20,6 +20,9 @@ find_package(assimp REQUIRED)
 find_package(GTest REQUIRED)
 find_package(Threads REQUIRED)
 pkg_check_modules(LCM REQUIRED IMPORTED_TARGET lcm)
+# FCL: plain target `fcl`; never its pkg-config (its cflags force -std=c++11, TOOLCHAIN.md).
+find_package(fcl 0.7 REQUIRED)
+find_package(NLopt REQUIRED)
 
 enable_testing()
 

@@ -1,0 +1,63 @@
+// Stage 5, grasp candidates (paper section IV). In: the bounded surfaces and boundaries of one
+// clustering level. Out: parallel-gripper poses X_OG with their nominal width:
+//   ellipsoid 24      approach along +-r1, +-r2, +-r3 (6) x closing along the 4 other +-r (IV-A),
+//   elliptic cylinder 24  approach +-r1, +-r2 (4) x closing +- the other (2) x the middle point
+//                     and +-l/4 along the generatrix (IV-B),
+//   one-sheet hyperboloid 8  at the smallest section, approach +-r1, +-r2 x closing +- the other,
+//   constriction 16   per surface of the pair, the axes of its CCP ellipse (eq. 4) x 8 (IV-D).
+// Gripper frame G (bus contract): z = approach (palm towards the object), y = closing, x = y x z,
+// origin at the grasp point midway between the pads. The pads' width runs along x, which is the
+// generatrix / the CCP normal for cylinders, hyperboloids and constrictions.
+#pragma once
+
+#include "surfaces/surfaces.hpp"
+
+#include <Eigen/Geometry>
+
+#include <string>
+#include <vector>
+
+namespace quadgrasp {
+
+/// The surface a candidate grasps. Values equal the bus's grasp_candidate.surface_type.
+enum class GraspSurface : int { kEllipsoid = 1, kCylinder = 2, kHyperboloid = 3, kConstriction = 4 };
+const char* to_string(GraspSurface s);  // "ellipsoid", "cylinder", "hyperboloid", "constriction"
+/// Number of candidate patterns of the type: 24, 24, 8, 16.
+int pattern_count(GraspSurface s);
+
+struct Candidate {
+  GraspSurface surface = GraspSurface::kEllipsoid;
+  int pattern = 0;                 // 0 .. pattern_count - 1
+  std::vector<int> clusters;       // indices into Approximation::clusters (1, or 2 for a constriction)
+  std::vector<int> nodes;          // their MergeTree nodes (the same surface at several levels)
+  int boundary = -1;               // index into SurfaceSet::boundaries for a constriction
+  Eigen::Isometry3d X_OG = Eigen::Isometry3d::Identity();
+  double width = 0.0;              // object width along the closing axis from the quadric, m
+  /// False when the quadric's contact points lie outside the bounded surface (the cluster does
+  /// not reach them); `reason` says which.
+  bool on_surface = true;
+  std::string reason;
+
+  Eigen::Vector3d approach() const { return X_OG.linear().col(2); }
+  Eigen::Vector3d closing() const { return X_OG.linear().col(1); }
+  Eigen::Vector3d position() const { return X_OG.translation(); }
+};
+
+/// The frame with z = approach, y = closing (orthogonalised against approach), x = y x z.
+/// Throws std::invalid_argument for non-finite or parallel directions.
+Eigen::Isometry3d gripper_frame(const Eigen::Vector3d& grasp_point, const Eigen::Vector3d& approach,
+                                const Eigen::Vector3d& closing);
+
+struct CandidateOptions {
+  /// A contact point counts as on the bounded surface when the cluster reaches within this
+  /// fraction of the radius of it along the closing axis...
+  double reach_fraction = 0.9;
+  /// ...and within this distance of it along the other axes, m.
+  double reach_tolerance = 0.002;
+};
+
+/// All candidates of one level, in a fixed order (surfaces by cluster index, then boundaries).
+std::vector<Candidate> generate_candidates(const SurfaceSet& surfaces,
+                                           const CandidateOptions& options = {});
+
+}  // namespace quadgrasp

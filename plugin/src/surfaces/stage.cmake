@@ -1,0 +1,3 @@
+# Stage 4: bounded surfaces, common cutting planes, ellipse and constriction checks.
+target_sources(quadgrasp PRIVATE ${CMAKE_CURRENT_SOURCE_DIR}/src/surfaces/surfaces.cpp)
+qg_unit_test(surfaces_test src/surfaces/test/surfaces_test.cpp)

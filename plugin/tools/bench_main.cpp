@@ -11,6 +11,7 @@
 //                                    solver for every candidate, (b) in strict cost order (no tie
 //                                    rules: tie_floor = tie_band = 0)
 #include "clustering/cluster.hpp"
+#include "bench_plan.hpp"
 #include "json.hpp"
 #include "mesh/mesh.hpp"
 #include "testing/shapes.hpp"
@@ -79,15 +80,17 @@ int main(int argc, char** argv) {
   std::string json_path;
   int runs = 5;
   bool baseline = true;
+  bool plan = true, quick = false;
   std::vector<int> sizes = {1000, 10000, 100000};
   for (int i = 1; i < argc; ++i) {
     const std::string a = argv[i];
     if (a == "--json" && i + 1 < argc) json_path = argv[++i];
     else if (a == "--runs" && i + 1 < argc) runs = std::max(1, std::atoi(argv[++i]));
-    else if (a == "--quick") { sizes = {1000, 10000}; runs = 3; }
+    else if (a == "--quick") { sizes = {1000, 10000}; runs = 3; quick = true; }
+    else if (a == "--no-plan") plan = false;
     else if (a == "--no-baseline") baseline = false;
     else if (a == "-h" || a == "--help") {
-      std::cout << "usage: quadgrasp_bench [--json PATH] [--runs N] [--quick] [--no-baseline]\n";
+      std::cout << "usage: quadgrasp_bench [--json PATH] [--runs N] [--quick] [--no-baseline] [--no-plan]\n";
       return 0;
     } else {
       std::cerr << "quadgrasp_bench: unknown argument '" << a << "' (try --help)\n";
@@ -155,6 +158,8 @@ int main(int argc, char** argv) {
     }
   }
   if (peak_worst > 0) std::printf("\ncluster_peak_mb (100k, worst mesh): %.0f\n", peak_worst);
+  Json planner_keys;
+  if (plan) planner_keys = tools::bench_planner(QG_MODELS_DIR, runs, quick);
   if (!json_path.empty()) {
     // This program writes its own keys only; scripts/bench merges them into an existing file so
     // that the keys of other stages' benchmarks are kept.
@@ -165,6 +170,7 @@ int main(int argc, char** argv) {
     if (peak_worst > 0) out.set("cluster_peak_mb", peak_worst);
     out.set("cluster_runs", runs);
     if (baseline) out.set("cluster_baselines", base);
+    if (plan) out.merge(planner_keys);
     std::ofstream f(json_path);
     if (!(f << out.dump())) {
       std::cerr << "quadgrasp_bench: cannot write " << json_path << "\n";

@@ -18,6 +18,13 @@ Json& Json::set(const std::string& key, Json value) {
   return *this;
 }
 
+Json& Json::merge(const Json& other) {
+  const auto* o = std::get_if<std::shared_ptr<Object>>(&other.v_);
+  if (!o) throw std::logic_error("Json::merge of a non-object");
+  for (const auto& [k, v] : **o) set(k, v);
+  return *this;
+}
+
 Json& Json::push(Json value) {
   auto* a = std::get_if<std::shared_ptr<Array>>(&v_);
   if (!a) throw std::logic_error("Json::push on a non-array");

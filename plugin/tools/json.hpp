@@ -29,6 +29,8 @@ class Json {
   static Json array() { return Json(Array{}); }
   /// Object: set (or replace) a key. Array: not allowed.
   Json& set(const std::string& key, Json value);
+  /// Object: set every key of another object.
+  Json& merge(const Json& other);
   /// Array: append.
   Json& push(Json value);
   std::string dump(int indent = 2) const;

@@ -38,7 +38,7 @@ struct GripperModel {
   std::string name = "generic two-finger parallel gripper with flat soft pads";
 
   struct Palm {
-    Eigen::Vector3d size_m{0.06, 0.16, 0.06};    // box edge lengths along G's x, y, z
+    Eigen::Vector3d size_m{0.06, 0.21, 0.06};    // box edge lengths along G's x, y, z
     Eigen::Vector3d center_m{0.0, 0.0, -0.11};   // box centre in G (front face meets fingers)
   } palm;
 
@@ -59,7 +59,7 @@ struct GripperModel {
 
   struct Stroke {
     double min_opening_m = 0.0;      // pad face to pad face
-    double max_opening_m = 0.10;
+    double max_opening_m = 0.15;
   } stroke;
 
   struct Grip {

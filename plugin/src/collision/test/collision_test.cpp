@@ -319,8 +319,8 @@ TEST_F(SphereTest, BadInputThrows) {
   scaled.linear() *= 1.1;
   EXPECT_TRUE(Contains(invalid_argument_of([&] { scene.check(g_, scaled, kPinch, {}); }),
                        "X_OG is not a rigid transform"));
-  EXPECT_TRUE(Contains(invalid_argument_of([&] { scene.check(g_, X_OG, 0.12, {}); }),
-                       "opening 0.12 m is outside the stroke [0, 0.1] m"));
+  EXPECT_TRUE(Contains(invalid_argument_of([&] { scene.check(g_, X_OG, 0.17, {}); }),
+                       "opening 0.17 m is outside the stroke [0, 0.15] m"));
   EXPECT_TRUE(Contains(invalid_argument_of([&] { scene.check(g_, X_OG, kPinch, {5, 3}); }),
                        "target_faces must be strictly increasing, but target_faces[1] = 3 "
                        "follows 5"));

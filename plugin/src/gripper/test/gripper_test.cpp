@@ -74,7 +74,7 @@ TEST_F(GripperFileTest, BundledFileEqualsDefault) {
   EXPECT_TRUE(m == default_gripper());
   EXPECT_NO_THROW(default_gripper().validate());
   // A few numbers the other stages rely on.
-  EXPECT_EQ(m.stroke.max_opening_m, 0.10);
+  EXPECT_EQ(m.stroke.max_opening_m, 0.15);
   EXPECT_EQ(m.pad.width_m, 0.020);
   EXPECT_EQ(m.pad.length_m, 0.030);
   EXPECT_EQ(m.pad.thickness_m, 0.005);
@@ -175,9 +175,9 @@ TEST_F(GripperFileTest, BadNumbers) {
                        "gripper.json: finger.thickness_m must be > 0, got -0.01"));
   EXPECT_TRUE(Contains(broken([](json& j) { j["palm"]["size_m"][1] = -0.16; }),
                        "gripper.json: palm.size_m[1] must be > 0, got -0.16"));
-  EXPECT_TRUE(Contains(broken([](json& j) { j["stroke"]["min_opening_m"] = 0.12; }),
-                       "gripper.json: stroke.min_opening_m must be < stroke.max_opening_m (0.1),"
-                       " got 0.12"));
+  EXPECT_TRUE(Contains(broken([](json& j) { j["stroke"]["min_opening_m"] = 0.17; }),
+                       "gripper.json: stroke.min_opening_m must be < stroke.max_opening_m (0.15),"
+                       " got 0.17"));
   EXPECT_TRUE(Contains(broken([](json& j) { j["stroke"]["min_opening_m"] = -0.001; }),
                        "gripper.json: stroke.min_opening_m must be >= 0, got -0.001"));
   EXPECT_TRUE(Contains(broken([](json& j) { j["grip"]["max_force_n"] = 0; }),
@@ -251,12 +251,12 @@ TEST(GripperBoxes, PartsWhereTheConventionSays) {
 TEST(GripperBoxes, OpeningOutsideStrokeThrows) {
   const GripperModel m = default_gripper();
   EXPECT_NO_THROW(gripper_boxes(m, 0.0));
-  EXPECT_NO_THROW(gripper_boxes(m, 0.10));
+  EXPECT_NO_THROW(gripper_boxes(m, 0.15));
   try {
-    gripper_boxes(m, 0.12);
+    gripper_boxes(m, 0.17);
     ADD_FAILURE() << "no throw";
   } catch (const std::invalid_argument& e) {
-    EXPECT_TRUE(Contains(e.what(), "opening 0.12 m is outside the stroke [0, 0.1] m"));
+    EXPECT_TRUE(Contains(e.what(), "opening 0.17 m is outside the stroke [0, 0.15] m")) << e.what();
   }
   EXPECT_THROW(gripper_boxes(m, -0.001), std::invalid_argument);
   EXPECT_THROW(gripper_boxes(m, std::numeric_limits<double>::quiet_NaN()), std::invalid_argument);

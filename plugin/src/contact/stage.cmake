@@ -1,0 +1,32 @@
+# Stage 7, contact and stability (docs/method.md, "Contact and stability (stage 7)").
+# Included from plugin/CMakeLists.txt: paths are relative to plugin/.
+target_sources(quadgrasp PRIVATE
+  ${CMAKE_CURRENT_SOURCE_DIR}/src/contact/contact.cpp
+  ${CMAKE_CURRENT_SOURCE_DIR}/src/contact/pad_contact.cpp
+  ${CMAKE_CURRENT_SOURCE_DIR}/src/contact/stability.cpp
+)
+
+qg_unit_test(contact_test src/contact/test/contact_test.cpp)
+qg_unit_test(pad_contact_test src/contact/test/pad_contact_test.cpp)
+qg_unit_test(stability_test src/contact/test/stability_test.cpp)
+
+# quadgrasp_contact: closed forms, reference integrals, Fig. 9 data, the stability index.
+add_executable(quadgrasp_contact
+  ${CMAKE_CURRENT_SOURCE_DIR}/tools/contact_main.cpp
+  ${CMAKE_CURRENT_SOURCE_DIR}/tools/json.cpp)
+target_link_libraries(quadgrasp_contact PRIVATE quadgrasp)
+target_compile_options(quadgrasp_contact PRIVATE ${QG_WARNINGS})
+
+# Python tests of the command line: errors and exit codes, e_n and Fig. 9 properties, the
+# stability index against an independent 6-D convex hull, and the Fig. 9 plotting script.
+set(_qg_contact_env
+  "PYTHONDONTWRITEBYTECODE=1"
+  "QG_CONTACT=$<TARGET_FILE:quadgrasp_contact>"
+  "QG_SOURCE_DIR=${PROJECT_SOURCE_DIR}"
+  "MPLBACKEND=Agg")
+set(_qg_contact_pytest ${QG_PYTHON} -m pytest -q -p no:cacheprovider)
+foreach(_t contact_cli stability_hull plot_fig9)
+  add_test(NAME ${_t}_python
+    COMMAND ${_qg_contact_pytest} "${CMAKE_CURRENT_SOURCE_DIR}/src/contact/test/test_${_t}.py")
+  set_tests_properties(${_t}_python PROPERTIES ENVIRONMENT "${_qg_contact_env}" TIMEOUT 600)
+endforeach()

@@ -1,0 +1,385 @@
+// The height-field integration (contact_from_quadric / _constriction / _mesh / _gaps):
+//  - on exactly quadratic gap fields it must reproduce the reference integral to the grid's
+//    O(h^2) error, and converge at that rate;
+//  - on spheres, cylinders and hyperboloids with small contacts it must agree with the local
+//    quadratic model (Table II) to the model's own error;
+//  - on finely tessellated analytic shapes the mesh path must agree with the quadric path;
+//  - frame invariance, no-contact status, misses, backoff, the grid layout, input errors.
+// Measured errors are printed (and bounded with a margin); docs/method.md quotes them.
+#include "contact/contact.hpp"
+#include "mesh/mesh.hpp"
+#include "testing/shapes.hpp"
+
+#include <gtest/gtest.h>
+
+#include <cmath>
+#include <cstdio>
+#include <functional>
+#include <random>
+
+namespace quadgrasp {
+namespace {
+
+using Eigen::Vector3d;
+
+double rel(double a, double b) { return std::abs(a - b) / std::abs(b); }
+
+// z = ku x^2/2 + kv y^2/2 as a quadric f = ku x^2/2 + kv y^2/2 - z.
+Quadric height_quadric(double ku, double kv) {
+  Quadric q;
+  q.A.diagonal() << ku / 2, kv / 2, 0;
+  q.b = Vector3d(0, 0, -1);
+  return q;
+}
+
+Quadric sphere_quadric(const Vector3d& centre, double r) {
+  Quadric q;
+  q.A.setIdentity();
+  q.b = -2 * centre;
+  q.c = centre.squaredNorm() - r * r;
+  return q;
+}
+
+// f(X^-1 p) for the rigid motion X.
+Quadric transformed(const Quadric& q, const Eigen::Isometry3d& X) {
+  const Eigen::Matrix3d R = X.linear();
+  const Vector3d t = X.translation();
+  Quadric o;
+  o.A = R * q.A * R.transpose();
+  const Vector3d Rb = R * q.b;
+  o.b = -2 * o.A * t + Rb;
+  o.c = t.dot(o.A * t) - Rb.dot(t) + q.c;
+  return o;
+}
+
+PadFrame transformed(const PadFrame& f, const Eigen::Isometry3d& X) {
+  return {X * f.origin, X.linear() * f.u, X.linear() * f.v, X.linear() * f.n};
+}
+
+// A pad below the origin looking up +z, at gap z0 from the surface z = 0.
+PadFrame pad_below(double z0) { return {Vector3d(0, 0, -z0), Vector3d::UnitX(),
+                                        Vector3d::UnitY(), Vector3d::UnitZ()}; }
+
+// A pad at x = x0 looking in along -x: u along y, v along z.
+PadFrame pad_side(double x0) {
+  return {Vector3d(x0, 0, 0), Vector3d::UnitY(), Vector3d::UnitZ(), -Vector3d::UnitX()};
+}
+
+Mesh mesh_of(const testing::Soup& s, const char* name) {
+  return build_mesh(s.vertices, s.triangles, name);
+}
+
+struct Case {
+  const char* name;
+  double ku, kv;
+};
+
+TEST(PadContact, ExactQuadraticFieldMatchesReferenceAtSecondOrder) {
+  const PadSpec pad{0.02, 0.04};
+  const Case cases[] = {
+      {"paraboloid", 1 / 0.03, 1 / 0.08},      // ellipse inside the pad
+      {"clipped paraboloid", 1 / 0.2, 1 / 0.3},
+      {"cylinder", 1 / 0.02, 0.0},             // constant along v, bounded by the pad
+      {"hyperbolic CC1", 1 / 0.02, -2.0},
+      {"hyperbolic CC2", 1 / 0.02, -15.0},
+  };
+  for (const Case& c : cases) {
+    ContactOptions o;
+    const LocalModel m = local_model(c.ku, c.kv, pad, o);
+    const QuadraticFieldResult ref = integrate_local_model(m);
+    double err_prev = 0;
+    for (int n : {32, 64}) {
+      o.grid = n;
+      const PadContact pc = contact_from_quadric(height_quadric(c.ku, c.kv), pad_below(0.003), pad, o);
+      ASSERT_EQ(pc.status, ContactStatus::kOk) << c.name;
+      const double e_en = rel(pc.e_n, ref.e_n), e_a = rel(pc.area, ref.area),
+                   e_f = rel(pc.force, ref.force);
+      std::printf("  %-20s n=%3d  e_n %.2e  area %.2e  force %.2e  regions %d/%d\n", c.name, n,
+                  e_en, e_a, e_f, pc.regions, ref.regions);
+      EXPECT_EQ(pc.regions, ref.regions) << c.name;
+      EXPECT_LT(e_en, n == 32 ? 2e-3 : 5e-4) << c.name;
+      EXPECT_LT(e_a, n == 32 ? 3e-3 : 8e-4) << c.name;
+      EXPECT_LT(e_f, n == 32 ? 4e-3 : 1e-3) << c.name;
+      EXPECT_LT(pc.centroid_P.norm(), 1e-9) << c.name;
+      EXPECT_NEAR(pc.gap_min, m.model == StressModel::kHyperbolicParaboloid
+                                  ? 0.003 + c.kv * 0.02 * 0.02 / 2 : 0.003, 1e-9) << c.name;
+      if (n == 64 && err_prev > 1e-6) {
+        EXPECT_GT(err_prev / e_a, 2.5) << c.name;  // O(h^2)
+      }
+      err_prev = e_a;
+    }
+  }
+}
+
+TEST(PadContact, UniformPressureOnAPlaneIsExact) {
+  const PadSpec pad{0.02, 0.04};
+  ContactOptions o;
+  o.grid = 32;
+  const PadContact pc = contact_from_quadric(height_quadric(0, 0), pad_below(0.001), pad, o);
+  EXPECT_NEAR(pc.area, 0.02 * 0.04, 1e-15);
+  EXPECT_LT(rel(pc.force, o.stiffness * o.depth * 0.02 * 0.04), 1e-12);
+  EXPECT_EQ(pc.regions, 1);
+  // int r over the rectangle, closed form; the cell-centroid rule is second order.
+  const double X = 0.01, Y = 0.02, d = std::hypot(X, Y);
+  const double en = (2 * X * Y * d + X * X * X * std::log((Y + d) / X) +
+                     Y * Y * Y * std::log((X + d) / Y)) / (6 * X * Y);
+  EXPECT_LT(rel(pc.e_n, en), 5e-4);
+  EXPECT_NEAR(pc.centroid_O.z(), 0.0, 1e-12);  // on the surface
+  o.grid = 64;
+  EXPECT_LT(rel(contact_from_quadric(height_quadric(0, 0), pad_below(0.001), pad, o).e_n, en),
+            1.25e-4);
+}
+
+TEST(PadContact, FrameInvariantUnderRigidMotion) {
+  std::mt19937_64 rng(7);
+  const PadSpec pad{0.02, 0.04};
+  const Quadric q = height_quadric(1 / 0.03, -3.0);
+  const PadContact base = contact_from_quadric(q, pad_below(0.002), pad);
+  for (int trial = 0; trial < 5; ++trial) {
+    const Eigen::Isometry3d X = testing::random_pose(rng, 0.3);
+    const PadContact pc = contact_from_quadric(transformed(q, X), transformed(pad_below(0.002), X), pad);
+    EXPECT_LT(rel(pc.e_n, base.e_n), 1e-7);
+    EXPECT_LT(rel(pc.area, base.area), 1e-7);
+    EXPECT_LT((pc.centroid_O - X * base.centroid_O).norm(), 1e-9);
+  }
+}
+
+// Small contacts on curved quadrics: the local quadratic model's error is O((a/R)^2).
+TEST(PadContact, QuadricsAgreeWithTheLocalModel) {
+  const PadSpec pad{0.02, 0.04};
+  ContactOptions o;
+  o.depth = 0.001;
+  o.grid = 48;
+  // Sphere R = 0.05: circle a = sqrt(2 d R) = 0.01.
+  {
+    const double R = 0.05;
+    const PadContact pc = contact_from_quadric(sphere_quadric(Vector3d::Zero(), R),
+                                               pad_side(R + 0.002), pad, o);
+    const double en = local_model_en(local_model(1 / R, 1 / R, pad, o));
+    std::printf("  sphere     e_n %.5f model %.5f  rel %.2e\n", pc.e_n, en, rel(pc.e_n, en));
+    EXPECT_LT(rel(pc.e_n, en), 0.02);
+    EXPECT_EQ(pc.regions, 1);
+  }
+  // Cylinder R = 0.03 about z: generatrix along v.
+  {
+    const double R = 0.03;
+    Quadric q;
+    q.A.diagonal() << 1, 1, 0;
+    q.c = -R * R;
+    const PadContact pc = contact_from_quadric(q, pad_side(R + 0.002), pad, o);
+    const LocalModel m = local_model(1 / R, 0, pad, o);
+    ASSERT_EQ(m.model, StressModel::kParabolicCylinder);
+    const double en = local_model_en(m);
+    std::printf("  cylinder   e_n %.5f model %.5f  rel %.2e\n", pc.e_n, en, rel(pc.e_n, en));
+    EXPECT_LT(rel(pc.e_n, en), 0.02);
+  }
+  // One-sheet hyperboloid x^2/a^2 + y^2/a^2 - z^2/c^2 = 1 at its waist: kappa across 1/a,
+  // along the axis -a/c^2.
+  for (double c : {0.1, 0.03}) {  // |kappa_along| (L/2)^2 / 2 = 0.5 d (CC1), 5.6 d (CC2)
+    const double a = 0.025;
+    Quadric q;
+    q.A.diagonal() << 1 / (a * a), 1 / (a * a), -1 / (c * c);
+    q.c = -1;
+    const PadContact pc = contact_from_quadric(q, pad_side(a + 0.002), pad, o);
+    const LocalModel m = local_model(1 / a, -a / (c * c), pad, o);
+    ASSERT_EQ(m.model, StressModel::kHyperbolicParaboloid);
+    const double en = local_model_en(m);
+    std::printf("  hyperboloid c=%.3f %s e_n %.5f model %.5f rel %.2e regions %d\n", c,
+                m.cc2 ? "CC2" : "CC1", pc.e_n, en, rel(pc.e_n, en), pc.regions);
+    EXPECT_EQ(pc.regions, m.cc2 ? 2 : 1);
+    EXPECT_LT(rel(pc.e_n, en), 0.05);
+  }
+}
+
+TEST(PadContact, MeshAgreesWithQuadricOnTessellatedShapes) {
+  const PadSpec pad{0.02, 0.04};
+  ContactOptions o;
+  o.grid = 32;
+  auto compare = [&](const char* name, const Mesh& mesh, const PadContact& ref,
+                     const PadFrame& frame, double tol) {
+    const PadContact pc = contact_from_mesh(mesh, frame, pad, o);
+    ASSERT_EQ(pc.status, ContactStatus::kOk) << name;
+    std::printf("  %-12s %zu tris: e_n %.2e area %.2e force %.2e centroid %.1e m regions %d/%d\n",
+                name, mesh.num_faces(), rel(pc.e_n, ref.e_n), rel(pc.area, ref.area),
+                rel(pc.force, ref.force), (pc.centroid_O - ref.centroid_O).norm(), pc.regions,
+                ref.regions);
+    EXPECT_LT(rel(pc.e_n, ref.e_n), tol) << name;
+    EXPECT_LT(rel(pc.area, ref.area), tol) << name;
+    EXPECT_LT(rel(pc.force, ref.force), tol) << name;
+    EXPECT_LT((pc.centroid_O - ref.centroid_O).norm(), tol * 0.01) << name;
+    EXPECT_EQ(pc.regions, ref.regions) << name;
+  };
+  {
+    const double R = 0.04;
+    const Mesh mesh = mesh_of(testing::sphere(R, 200000), "sphere");
+    const PadFrame f = pad_side(R + 0.001);
+    compare("sphere", mesh, contact_from_quadric(sphere_quadric(Vector3d::Zero(), R), f, pad, o),
+            f, 3e-3);
+  }
+  {
+    const double a = 0.025, c = 0.02;
+    std::vector<std::pair<double, double>> prof;
+    for (int i = 0; i <= 240; ++i) {  // the band |z| <= 0.03, flat caps
+      const double z = -0.03 + 0.06 * i / 240;
+      prof.emplace_back(a * std::sqrt(1 + z * z / (c * c)), z);
+    }
+    const Mesh mesh = mesh_of(testing::revolution(prof, 1200), "hyperboloid");
+    Quadric q;
+    q.A.diagonal() << 1 / (a * a), 1 / (a * a), -1 / (c * c);
+    q.c = -1;
+    const PadFrame f = pad_side(a + 0.001);
+    compare("hyperboloid", mesh, contact_from_quadric(q, f, pad, o), f, 1e-3);
+  }
+}
+
+TEST(PadContact, ConstrictionOfTwoSpheresHasTwoRegionsAndMatchesTheMesh) {
+  // Two spheres R = 0.03 centred at z = +-0.02, cut by z = 0: the waist is a concave crease.
+  const double R = 0.03, h = 0.02;
+  Constriction c;
+  c.first = sphere_quadric(Vector3d(0, 0, -h), R);   // z <= 0
+  c.second = sphere_quadric(Vector3d(0, 0, h), R);   // z > 0
+  c.plane_point = Vector3d::Zero();
+  c.plane_normal = Vector3d::UnitZ();
+  const PadSpec pad{0.02, 0.05};
+  ContactOptions o;
+  o.grid = 40;
+  const PadFrame f = pad_side(R + 0.001);
+  const PadContact pc = contact_from_constriction(c, f, pad, o);
+  ASSERT_EQ(pc.status, ContactStatus::kOk);
+  EXPECT_EQ(pc.regions, 2);
+  ASSERT_EQ(pc.region_areas.size(), 2u);
+  EXPECT_LT(rel(pc.region_areas[0], pc.region_areas[1]), 1e-9);
+  EXPECT_NEAR(pc.centroid_O.z(), 0.0, 1e-9);
+  EXPECT_NEAR(pc.gap_min, 0.001, 1e-9);  // first touch at the spheres' equators z = +-h
+  // e_n about the centroid between the two regions: at least their distance from it.
+  EXPECT_GT(pc.e_n, 0.8 * h);
+  std::vector<std::pair<double, double>> prof;
+  for (int i = 0; i <= 300; ++i) {  // the band |z| <= 0.03 (flat caps), the crease included
+    const double z = -0.03 + 0.06 * i / 300;
+    const double dz = std::abs(z) - h;
+    prof.emplace_back(std::sqrt(R * R - dz * dz), z);
+  }
+  const Mesh mesh = mesh_of(testing::revolution(prof, 1200), "two spheres");
+  const PadContact pm = contact_from_mesh(mesh, f, pad, o);
+  std::printf("  constriction mesh vs quadrics: e_n %.2e area %.2e regions %d\n",
+              rel(pm.e_n, pc.e_n), rel(pm.area, pc.area), pm.regions);
+  EXPECT_EQ(pm.regions, 2);
+  EXPECT_LT(rel(pm.e_n, pc.e_n), 1e-3);
+  EXPECT_LT(rel(pm.area, pc.area), 1e-3);
+}
+
+TEST(PadContact, NoContactIsAStatusAndMissesAreCounted) {
+  const PadSpec pad{0.02, 0.04};
+  // A sphere far to the side of the pad's column.
+  const PadContact miss =
+      contact_from_quadric(sphere_quadric(Vector3d(0.5, 0, 0), 0.01), pad_below(0.01), pad);
+  EXPECT_EQ(miss.status, ContactStatus::kNoContact);
+  EXPECT_EQ(miss.misses, 25 * 25);  // the default grid, 24
+  EXPECT_EQ(miss.regions, 0);
+  // A sphere behind the pad (the pad faces away from it).
+  const PadContact behind =
+      contact_from_quadric(sphere_quadric(Vector3d(0, 0, -0.1), 0.01), pad_below(0.0), pad);
+  EXPECT_EQ(behind.status, ContactStatus::kNoContact);
+  // A small sphere under part of the pad: some rays miss, the contact is still found.
+  const PadContact part =
+      contact_from_quadric(sphere_quadric(Vector3d(0, 0, 0.006), 0.006), pad_below(0.0), pad);
+  EXPECT_EQ(part.status, ContactStatus::kOk);
+  EXPECT_GT(part.misses, 0);
+  EXPECT_LT(part.misses, 25 * 25);
+  // The mesh path: a sphere mesh far away.
+  const Mesh far = mesh_of(testing::sphere(0.01, 2000), "sphere");
+  Mesh moved = far;
+  for (auto& v : moved.vertices) v += Vector3d(0.5, 0, 0);
+  EXPECT_EQ(contact_from_mesh(moved, pad_below(0.01), pad).status, ContactStatus::kNoContact);
+}
+
+TEST(PadContact, BackoffSeesASurfaceThePadStartedInside) {
+  const PadSpec pad{0.02, 0.04};
+  const double R = 0.05;
+  const Quadric s = sphere_quadric(Vector3d::Zero(), R);
+  ContactOptions o;
+  o.backoff = 0.0;
+  const PadContact outside = contact_from_quadric(s, pad_side(R + 0.001), pad, o);
+  o.backoff = 0.01;
+  const PadContact inside = contact_from_quadric(s, pad_side(R - 0.0005), pad, o);
+  EXPECT_NEAR(inside.gap_min, -0.0005, 1e-9);
+  EXPECT_LT(rel(inside.e_n, outside.e_n), 1e-9);
+  EXPECT_LT(rel(inside.area, outside.area), 1e-9);
+  EXPECT_LT((inside.centroid_O - outside.centroid_O).norm(), 1e-12);
+}
+
+TEST(PadContact, PressureGridLayoutAndPeak) {
+  const PadSpec pad{0.02, 0.04};
+  ContactOptions o;
+  o.grid = 16;
+  o.depth = 0.001;  // a = 6.3 mm, b = 10 mm: inside the pad
+  // Off-centre paraboloid: g = ku (x - 0.003)^2 / 2 + kv y^2 / 2 via a shifted quadric.
+  Quadric q = height_quadric(1 / 0.02, 1 / 0.05);
+  Eigen::Isometry3d X = Eigen::Isometry3d::Identity();
+  X.translation() = Vector3d(0.0025, 0, 0);
+  q = transformed(q, X);
+  const PadContact pc = contact_from_quadric(q, pad_below(0.001), pad, o);
+  ASSERT_EQ(pc.grid.pressure.size(), 17u * 17u);
+  // Node i = 10 is at x = -0.01 + 10 * 0.00125 = 0.0025, j = 8 at y = 0: the peak, k d.
+  EXPECT_NEAR(pc.grid.at(10, 8), o.stiffness * o.depth, 1e-6 * o.stiffness * o.depth);
+  for (int j = 0; j <= 16; ++j)
+    for (int i = 0; i <= 16; ++i) {
+      EXPECT_LE(pc.grid.at(i, j), pc.grid.at(10, 8) * (1 + 1e-12));
+      EXPECT_NEAR(pc.grid.at(i, j), pc.grid.at(i, 16 - j), 1e-6);  // symmetric in y
+    }
+  EXPECT_NEAR(pc.centroid_P.x(), 0.0025, 1e-12);  // the grid is symmetric about node 10
+}
+
+TEST(PadContact, BadInputThrowsWithTheFieldAndValue) {
+  auto message = [](const std::function<void()>& f) {
+    try {
+      f();
+    } catch (const std::invalid_argument& e) {
+      return std::string(e.what());
+    }
+    return std::string("no exception");
+  };
+  const Quadric q = height_quadric(1, 1);
+  PadFrame f = pad_below(0.001);
+  f.n = Vector3d(0, 0, 2);
+  EXPECT_EQ(message([&] { contact_from_quadric(q, f, PadSpec{}); }),
+            "PadFrame.n must be a unit vector, got (0, 0, 2) (norm 2)");
+  f.n = Vector3d(NAN, 0, 1);
+  EXPECT_EQ(message([&] { contact_from_quadric(q, f, PadSpec{}); }),
+            "PadFrame.n must be a unit vector, got (nan, 0, 1) (norm nan)");
+  f = pad_below(0.001);
+  f.u = Vector3d(0, 1, 0);
+  EXPECT_EQ(message([&] { contact_from_quadric(q, f, PadSpec{}); }),
+            "PadFrame.u, v, n must be orthogonal, got u.n = 0, v.n = 0, u.v = 1");
+  EXPECT_EQ(message([&] { contact_from_quadric(q, pad_below(0.001), PadSpec{0.02, 0}); }),
+            "PadSpec.length must be > 0 and finite, got 0");
+  ContactOptions o;
+  o.depth = 0;
+  EXPECT_EQ(message([&] { contact_from_quadric(q, pad_below(0.001), PadSpec{}, o); }),
+            "ContactOptions.depth must be > 0 and finite, got 0");
+  o = ContactOptions{};
+  o.stiffness = -5;
+  EXPECT_EQ(message([&] { contact_from_mesh(Mesh{}, pad_below(0.001), PadSpec{}, o); }),
+            "ContactOptions.stiffness must be > 0 and finite, got -5");
+  o = ContactOptions{};
+  o.grid = 5000;
+  EXPECT_EQ(message([&] { contact_from_quadric(q, pad_below(0.001), PadSpec{}, o); }),
+            "ContactOptions.grid must be in 2..1024, got 5000");
+  o = ContactOptions{};
+  o.backoff = -1;
+  EXPECT_EQ(message([&] { contact_from_quadric(q, pad_below(0.001), PadSpec{}, o); }),
+            "ContactOptions.backoff must be >= 0 and finite, got -1");
+  Quadric bad = q;
+  bad.c = NAN;
+  EXPECT_EQ(message([&] { contact_from_quadric(bad, pad_below(0.001), PadSpec{}); }),
+            "contact_from_quadric: quadric has non-finite coefficients");
+  EXPECT_EQ(message([&] { contact_from_gaps(std::vector<double>(5), pad_below(0.001), PadSpec{}); }),
+            "contact_from_gaps: gaps must have (grid+1)^2 = 625 entries, got 5");
+  Constriction c;
+  c.plane_normal = Vector3d(0, 0, 0);
+  EXPECT_EQ(message([&] { contact_from_constriction(c, pad_below(0.001), PadSpec{}); }),
+            "Constriction.plane_normal must be a unit vector, got (0, 0, 0) (norm 0)");
+}
+
+}  // namespace
+}  // namespace quadgrasp

@@ -1,0 +1,627 @@
+#include "planner/planner.hpp"
+
+#include "clustering/approximate.hpp"
+#include "clustering/cluster.hpp"
+#include "collision/collision.hpp"
+#include "contact/stability.hpp"
+#include "handfit/handfit.hpp"
+#include "surfaces/surfaces.hpp"
+
+#include <algorithm>
+#include <chrono>
+#include <cmath>
+#include <cstring>
+#include <list>
+#include <set>
+#include <sstream>
+
+namespace quadgrasp {
+
+const char* to_string(CandidateStatus s) {
+  switch (s) {
+    case CandidateStatus::kValid: return "valid";
+    case CandidateStatus::kCollision: return "collision";
+    case CandidateStatus::kUnreachable: return "unreachable";
+    case CandidateStatus::kStroke: return "stroke";
+    case CandidateStatus::kNoContact: return "no_contact";
+    case CandidateStatus::kUnstable: return "unstable";
+    case CandidateStatus::kHandFit: return "handfit";
+    case CandidateStatus::kOther: return "other";
+  }
+  return "unknown";
+}
+
+const char* to_string(PlanStatus s) {
+  switch (s) {
+    case PlanStatus::kOk: return "ok";
+    case PlanStatus::kNoUsableSurface: return "no_usable_surface";
+    case PlanStatus::kNoValidCandidate: return "no_valid_candidate";
+  }
+  return "unknown";
+}
+
+const PlanCandidate* PlanResult::best(GraspSurface s) const {
+  for (const PlanCandidate& c : candidates)
+    if (c.status == CandidateStatus::kValid && c.surface == s) return &c;  // sorted by rank
+  return nullptr;
+}
+
+namespace {
+
+using Clock = std::chrono::steady_clock;
+
+std::string num(double v, int precision = 4) {
+  std::ostringstream o;
+  o.precision(precision);
+  o << v;
+  return o.str();
+}
+
+bool finite_positive(double v) { return std::isfinite(v) && v > 0; }
+
+void require(bool ok, const std::string& field, double value, const std::string& rule) {
+  if (!ok) throw PlanError("planner settings: " + field + " " + rule + ", got " + num(value));
+}
+
+}  // namespace
+
+void PlannerSettings::validate() const {
+  if (error_levels.empty()) throw PlanError("planner settings: error_levels is empty");
+  if (error_levels.size() > 16)
+    throw PlanError("planner settings: at most 16 error_levels, got " + std::to_string(error_levels.size()));
+  for (double l : error_levels)
+    require(finite_positive(l) && l <= 0.1, "error_levels", l, "must be in (0, 0.1] m");
+  require(finite_positive(pad_depth) && pad_depth <= 0.02, "pad_depth", pad_depth, "must be in (0, 0.02] m");
+  require(std::isfinite(friction_mu) && friction_mu >= 0 && friction_mu <= 5, "friction_mu", friction_mu,
+          "must be in [0, 5]");
+  require(finite_positive(grip_force) && grip_force <= 1e4, "grip_force", grip_force, "must be in (0, 1e4] N");
+  require(static_cast<int>(stress_method) >= 0 && static_cast<int>(stress_method) <= 3, "stress_method",
+          static_cast<int>(stress_method), "must be 0..3");
+  require(finite_positive(approach_margin) && approach_margin <= 0.05, "approach_margin", approach_margin,
+          "must be in (0, 0.05] m");
+  require(contact_grid >= 4 && contact_grid <= 256, "contact_grid", contact_grid, "must be in 4..256");
+  require(handfit_grid >= 2 && handfit_grid <= 64, "handfit_grid", handfit_grid, "must be in 2..64");
+  require(handfit_max_evaluations >= 1 && handfit_max_evaluations <= 10000, "handfit_max_evaluations",
+          handfit_max_evaluations, "must be in 1..10000");
+  require(finite_positive(handfit_tolerance), "handfit_tolerance", handfit_tolerance, "must be > 0");
+  require(max_candidates >= 0, "max_candidates", max_candidates, "must be >= 0");
+  require(surface_types >= 0 && surface_types < 32, "surface_types", surface_types, "must be a bitmask of 1..4");
+  if (!X_WO.matrix().allFinite()) throw PlanError("planner settings: the placement X_WO is not finite");
+  const Eigen::Matrix3d R = X_WO.linear();
+  if ((R.transpose() * R - Eigen::Matrix3d::Identity()).norm() > 1e-6 || R.determinant() < 0)
+    throw PlanError("planner settings: the placement rotation is not a rotation");
+  require(std::isfinite(support_plane_height), "support_plane_height", support_plane_height, "must be finite");
+  try {
+    gripper.validate("planner settings: gripper");
+  } catch (const GripperError& e) {
+    throw PlanError(e.what());
+  }
+  try {
+    validate_arm(arm);
+  } catch (const std::exception& e) {
+    throw PlanError(std::string("planner settings: arm: ") + e.what());
+  }
+}
+
+std::string mesh_hash(const Mesh& mesh) {
+  // FNV-1a 64 over the vertex coordinates and the triangle indices.
+  std::uint64_t h = 1469598103934665603ull;
+  auto feed = [&h](const void* data, std::size_t n) {
+    const auto* p = static_cast<const unsigned char*>(data);
+    for (std::size_t i = 0; i < n; ++i) {
+      h ^= p[i];
+      h *= 1099511628211ull;
+    }
+  };
+  const std::uint64_t nv = mesh.vertices.size(), nt = mesh.triangles.size();
+  feed(&nv, sizeof nv);
+  feed(&nt, sizeof nt);
+  for (const auto& v : mesh.vertices) feed(v.data(), 3 * sizeof(double));
+  for (const auto& t : mesh.triangles) feed(t.data(), 3 * sizeof(int));
+  char buf[17];
+  std::snprintf(buf, sizeof buf, "%016llx", static_cast<unsigned long long>(h));
+  return buf;
+}
+
+Eigen::Vector3d center_of_mass(const Mesh& mesh, bool* solid) {
+  double vol = 0;
+  Eigen::Vector3d m = Eigen::Vector3d::Zero();
+  for (const auto& t : mesh.triangles) {
+    const Eigen::Vector3d &a = mesh.vertices[t[0]], &b = mesh.vertices[t[1]], &c = mesh.vertices[t[2]];
+    const double v = a.dot(b.cross(c)) / 6.0;
+    vol += v;
+    m += v * (a + b + c) / 4.0;
+  }
+  const double area = mesh.total_area();
+  const double scale = std::pow(std::max(area, 1e-300), 1.5);
+  if (mesh.report.closed() && vol > 1e-6 * scale) {
+    if (solid) *solid = true;
+    return m / vol;
+  }
+  if (solid) *solid = false;
+  Eigen::Vector3d c = Eigen::Vector3d::Zero();
+  for (std::size_t f = 0; f < mesh.triangles.size(); ++f) {
+    const auto& t = mesh.triangles[f];
+    c += mesh.face_areas[f] * (mesh.vertices[t[0]] + mesh.vertices[t[1]] + mesh.vertices[t[2]]) / 3.0;
+  }
+  return area > 0 ? Eigen::Vector3d(c / area) : Eigen::Vector3d::Zero();
+}
+
+namespace {
+
+// Everything per mesh that does not depend on the settings: the merge tree (the expensive
+// part), the cuts per level, the centre of mass and the collision scene.
+struct ObjectData {
+  std::string hash;
+  MergeTree tree;
+  std::map<double, Approximation> approx;
+  std::map<double, SurfaceSet> surfaces;
+  Eigen::Vector3d com = Eigen::Vector3d::Zero();
+  double rho = 0.0;
+  std::unique_ptr<CollisionScene> scene;
+};
+
+// The gripper's boxes against a half-space (the table: solid where (x - p).n < 0): smallest
+// signed distance of any box corner from the plane, over the given parts.
+double plane_clearance(const GripperModel& g, const Eigen::Isometry3d& X_OG, double opening,
+                       const Eigen::Vector3d& p, const Eigen::Vector3d& n) {
+  double best = INFINITY;
+  for (const GripperBox& b : gripper_boxes(g, opening)) {
+    for (int k = 0; k < 8; ++k) {
+      const Eigen::Vector3d c((k & 1 ? 0.5 : -0.5) * b.size.x(), (k & 2 ? 0.5 : -0.5) * b.size.y(),
+                              (k & 4 ? 0.5 : -0.5) * b.size.z());
+      best = std::min(best, (X_OG * (b.X_GB * c) - p).dot(n));
+    }
+  }
+  return best;
+}
+
+// Normal curvature of a quadric surface at p along unit tangent t, positive when convex
+// towards the pad whose inward normal is n.
+double normal_curvature(const Quadric& q, const Eigen::Vector3d& p, const Eigen::Vector3d& t,
+                        const Eigen::Vector3d& n) {
+  const double den = q.gradient(p).dot(-n);
+  if (std::abs(den) < 1e-300) return 0.0;
+  return 2.0 * t.dot(q.A * t) / den;
+}
+
+struct Work {
+  Candidate cand;
+  double level;
+};
+
+}  // namespace
+
+struct Planner::Impl {
+  std::list<std::shared_ptr<ObjectData>> lru;  // most recent first
+  std::size_t capacity = 8;
+
+  std::shared_ptr<ObjectData> find(const std::string& hash) {
+    for (auto it = lru.begin(); it != lru.end(); ++it)
+      if ((*it)->hash == hash) {
+        auto d = *it;
+        lru.erase(it);
+        lru.push_front(d);
+        return d;
+      }
+    return nullptr;
+  }
+  void insert(std::shared_ptr<ObjectData> d) {
+    lru.remove_if([&](const std::shared_ptr<ObjectData>& e) { return e->hash == d->hash; });
+    lru.push_front(std::move(d));
+    while (lru.size() > capacity) lru.pop_back();
+  }
+};
+
+Planner::Planner() : impl_(std::make_unique<Impl>()) {}
+Planner::~Planner() = default;
+std::size_t Planner::cache_size() const { return impl_->lru.size(); }
+void Planner::clear_cache() { impl_->lru.clear(); }
+void Planner::set_cache_capacity(std::size_t n) {
+  impl_->capacity = std::max<std::size_t>(1, n);
+  while (impl_->lru.size() > impl_->capacity) impl_->lru.pop_back();
+}
+
+PlanResult Planner::plan(const PlanRequest& request) {
+  const auto t_start = Clock::now();
+  auto t_stage = t_start;
+  PlanResult res;
+  auto stage_done = [&](const char* name) {
+    const auto now = Clock::now();
+    res.stage_names.push_back(name);
+    res.stage_ms.push_back(std::chrono::duration<double, std::milli>(now - t_stage).count());
+    t_stage = now;
+  };
+  if (!request.mesh) throw PlanError("plan request: no mesh");
+  const Mesh& mesh = *request.mesh;
+  if (mesh.num_faces() == 0) throw PlanError("plan request: the mesh is empty");
+  const PlannerSettings& S = request.settings;
+  S.validate();
+  const GripperModel& G = S.gripper;
+  const PadSpec pad{G.pad.width_m, G.pad.length_m};
+
+  // ---- clustering (cached per mesh hash) ----
+  res.mesh_hash = mesh_hash(mesh);
+  std::shared_ptr<ObjectData> obj = request.no_cache ? nullptr : impl_->find(res.mesh_hash);
+  res.cached = obj != nullptr;
+  if (!obj) {
+    obj = std::make_shared<ObjectData>();
+    obj->hash = res.mesh_hash;
+    obj->tree = build_merge_tree(mesh);
+    obj->com = center_of_mass(mesh);
+    for (const auto& v : mesh.vertices) obj->rho = std::max(obj->rho, (v - obj->com).norm());
+    obj->scene = std::make_unique<CollisionScene>(mesh);
+    impl_->insert(obj);
+  }
+  stage_done("clustering");
+  res.com = obj->com;
+  res.rho = obj->rho;
+
+  std::vector<double> levels = S.error_levels;
+  std::sort(levels.begin(), levels.end());
+  levels.erase(std::unique(levels.begin(), levels.end()), levels.end());
+  res.error_levels = levels;
+  for (double l : levels) {
+    if (!obj->approx.count(l)) {
+      obj->approx.emplace(l, approximate(mesh, obj->tree, l));
+      SurfaceOptions so;
+      so.finger_width = G.pad.width_m;
+      obj->surfaces.emplace(l, bound_surfaces(mesh, obj->approx.at(l), so));
+    }
+    res.clusters_per_level.push_back(static_cast<int>(obj->approx.at(l).clusters.size()));
+  }
+  stage_done("surfaces");
+
+  // ---- candidates, each surface once (the finest level it appears at) ----
+  std::vector<Work> work;
+  {
+    std::set<std::vector<int>> seen;  // (surface type, pattern, nodes...)
+    for (double l : levels) {
+      for (Candidate& c : generate_candidates(obj->surfaces.at(l))) {
+        std::vector<int> key{static_cast<int>(c.surface), c.pattern};
+        key.insert(key.end(), c.nodes.begin(), c.nodes.end());
+        if (!seen.insert(key).second) continue;
+        if (S.surface_types && !(S.surface_types & (1 << static_cast<int>(c.surface)))) continue;
+        work.push_back({std::move(c), l});
+      }
+    }
+  }
+  stage_done("candidates");
+  if (work.empty()) {
+    res.status = PlanStatus::kNoUsableSurface;
+    std::ostringstream m;
+    m << "no ellipsoid, elliptic cylinder, one-sheet hyperboloid or constriction among the clusters at";
+    for (std::size_t i = 0; i < levels.size(); ++i)
+      m << (i ? ", " : " ") << num(levels[i] * 1e3) << " mm (" << res.clusters_per_level[i] << " clusters)";
+    res.message = m.str();
+    res.total_ms = std::chrono::duration<double, std::milli>(Clock::now() - t_start).count();
+    return res;
+  }
+
+  // Support plane in O.
+  const Eigen::Isometry3d X_OW = S.X_WO.inverse();
+  const Eigen::Vector3d plane_p = X_OW * Eigen::Vector3d(0, 0, S.support_plane_height);
+  const Eigen::Vector3d plane_n = X_OW.linear() * Eigen::Vector3d::UnitZ();
+
+  double ms_collision = 0, ms_contact = 0, ms_handfit = 0, ms_reach = 0;
+  auto since = [](Clock::time_point t) {
+    return std::chrono::duration<double, std::milli>(Clock::now() - t).count();
+  };
+
+  res.candidates.reserve(work.size());
+  int next_id = 1;
+  for (Work& w : work) {
+    const Candidate& c = w.cand;
+    PlanCandidate pc;
+    pc.id = next_id++;
+    pc.surface = c.surface;
+    pc.pattern = c.pattern;
+    pc.clusters = c.clusters;
+    pc.nodes = c.nodes;
+    pc.level = w.level;
+    pc.X_OG = pc.X_OG_initial = c.X_OG;
+    pc.nominal_width = c.width;
+    pc.opening = c.width + 2 * S.approach_margin;
+    pc.stress_model = c.surface == GraspSurface::kEllipsoid   ? StressModel::kParaboloid
+                      : c.surface == GraspSurface::kCylinder ? StressModel::kParabolicCylinder
+                                                             : StressModel::kHyperbolicParaboloid;
+    res.generated++;
+    res.generated_by_type[static_cast<int>(c.surface)]++;
+    auto exclude = [&](CandidateStatus s, std::string why) {
+      pc.status = s;
+      pc.reason = std::move(why);
+      res.excluded_by_status[static_cast<int>(s)]++;
+      res.candidates.push_back(std::move(pc));
+    };
+
+    // Stroke and bounded surface.
+    if (!c.on_surface) {
+      exclude(CandidateStatus::kOther, "contact points outside the bounded surface: " + c.reason);
+      continue;
+    }
+    if (pc.opening > G.stroke.max_opening_m || c.width < G.stroke.min_opening_m) {
+      exclude(CandidateStatus::kStroke, "object " + num(c.width * 1e3, 3) + " mm wide at the grasp (" +
+                                            num(pc.opening * 1e3, 3) + " mm with the approach margin); stroke " +
+                                            num(G.stroke.min_opening_m * 1e3, 3) + ".." +
+                                            num(G.stroke.max_opening_m * 1e3, 3) + " mm");
+      continue;
+    }
+    // The table: exact for boxes against a half-space, at the approach opening, over the path.
+    auto t0 = Clock::now();
+    if (S.support_plane) {
+      Eigen::Isometry3d X_pre = pc.X_OG;
+      X_pre.translation() -= G.approach.distance_m * pc.X_OG.linear().col(2);
+      const double cl = std::min(plane_clearance(G, pc.X_OG, pc.opening, plane_p, plane_n),
+                                 plane_clearance(G, X_pre, pc.opening, plane_p, plane_n));
+      if (cl < 0) {
+        pc.collision_flags |= 2;
+        pc.clearance = cl;
+        ms_collision += since(t0);
+        exclude(CandidateStatus::kCollision, "the gripper goes " + num(-cl * 1e3, 3) +
+                                                 " mm into the support plane on the approach");
+        continue;
+      }
+    }
+    ms_collision += since(t0);
+
+    // The object model the pads press on: the target quadric(s).
+    const Approximation& ap = obj->approx.at(w.level);
+    const SurfaceSet& ss = obj->surfaces.at(w.level);
+    std::vector<int> target;
+    for (int k : c.clusters) target.insert(target.end(), ap.clusters[k].faces.begin(), ap.clusters[k].faces.end());
+    std::sort(target.begin(), target.end());
+    const bool two = c.surface == GraspSurface::kConstriction;
+    Constriction cons;
+    const Quadric& q1 = ap.clusters[c.clusters[0]].fit.quadric;
+    if (two) {
+      const Boundary& bd = ss.boundaries[c.boundary];
+      cons.first = ap.clusters[bd.cluster_a].fit.quadric;
+      cons.second = ap.clusters[bd.cluster_b].fit.quadric;
+      cons.plane_point = bd.ccp_point;
+      cons.plane_normal = bd.ccp_normal;
+    }
+    auto press_with = [&](const PadFrame& f, const ContactOptions& co) {
+      return two ? contact_from_constriction(cons, f, pad, co) : contact_from_quadric(q1, f, pad, co);
+    };
+    ContactOptions fit_opts;
+    fit_opts.depth = S.pad_depth;
+    fit_opts.stiffness = G.pad.stiffness_pa_per_m;
+    fit_opts.grid = S.handfit_grid;
+    HandFitObject hobj;
+    hobj.press = [&](const PadFrame& f) { return press_with(f, fit_opts); };
+    hobj.normal = [&](const Eigen::Vector3d& p) {
+      const Quadric& q = !two || cons.plane_normal.dot(p - cons.plane_point) <= 0 ? (two ? cons.first : q1)
+                                                                                  : cons.second;
+      return Eigen::Vector3d(q.gradient(p).normalized());
+    };
+    CollisionRequest creq;
+    creq.check_pads = false;          // pads press into the target by design
+    creq.compute_clearance = true;
+    hobj.clearance = [&](const Eigen::Isometry3d& X, double opening) {
+      const CollisionResult r = obj->scene->check(G, X, opening, target, creq);
+      double cl = r.clearance_m;
+      if (S.support_plane) cl = std::min(cl, plane_clearance(G, X, opening, plane_p, plane_n));
+      return cl;
+    };
+    HandFitOptions hopt;
+    hopt.max_evaluations = S.handfit_max_evaluations;
+    hopt.depth_tolerance = S.handfit_tolerance;
+    hopt.stroke_min = G.stroke.min_opening_m;
+    hopt.stroke_max = G.stroke.max_opening_m;
+    hopt.depth = S.pad_depth;
+    hopt.stiffness = G.pad.stiffness_pa_per_m;
+    hopt.clearance_lever = 0.0;
+    for (const GripperBox& b : gripper_boxes(G, G.stroke.max_opening_m))
+      if (b.part == "palm" || b.part == "finger0" || b.part == "finger1")
+        hopt.clearance_lever = std::max(hopt.clearance_lever, b.X_GB.translation().norm() + 0.5 * b.size.norm());
+
+    // First touch: the pads pressed from the widest opening onto the target surface(s) give the
+    // width the object really has under the pads (a neck's flanks, not only its section).
+    {
+      const double probe = G.stroke.max_opening_m;
+      const PadContact p0 = press_with(pad_frame(pc.X_OG, probe, 0), fit_opts);
+      const PadContact p1 = press_with(pad_frame(pc.X_OG, probe, 1), fit_opts);
+      if (p0.status != ContactStatus::kOk || p1.status != ContactStatus::kOk) {
+        exclude(CandidateStatus::kNoContact, "a pad does not touch the target surface within the stroke");
+        continue;
+      }
+      pc.contact_width = probe - p0.gap_min - p1.gap_min;
+      pc.opening = pc.contact_width + 2 * S.approach_margin;
+      if (pc.opening > G.stroke.max_opening_m || pc.contact_width < G.stroke.min_opening_m) {
+        exclude(CandidateStatus::kStroke, "object " + num(pc.contact_width * 1e3, 3) +
+                                              " mm wide under the pads (" + num(pc.opening * 1e3, 3) +
+                                              " mm with the approach margin); stroke " +
+                                              num(G.stroke.min_opening_m * 1e3, 3) + ".." +
+                                              num(G.stroke.max_opening_m * 1e3, 3) + " mm");
+        continue;
+      }
+    }
+
+    // Collision at the approach opening (Fig. 3): the whole gripper against the object except
+    // the target patch, and the approach path against all of it.
+    t0 = Clock::now();
+    {
+      CollisionRequest r0;
+      r0.check_pads = true;
+      r0.compute_clearance = false;
+      r0.check_approach = true;
+      const CollisionResult cr = obj->scene->check(G, pc.X_OG, pc.opening, target, r0);
+      ms_collision += since(t0);
+      if (cr.collides) {
+        pc.collision_flags |= cr.flags;
+        exclude(CandidateStatus::kCollision, cr.part.empty() ? std::string("gripper collides")
+                                                              : "the " + cr.part + " hits the object " +
+                                                                    ((cr.flags & 4) && !(cr.flags & 1)
+                                                                         ? "on the approach path"
+                                                                         : "outside the target surface"));
+        continue;
+      }
+    }
+
+    // Hand fit.
+    t0 = Clock::now();
+    const HandFitResult hf = fit_hand(pc.X_OG, pc.opening, pad, hobj, hopt);
+    pc.handfit_ms = since(t0);
+    ms_handfit += pc.handfit_ms;
+    pc.handfit_converged = hf.converged;
+    pc.handfit_residual = hf.residual;
+    pc.handfit_iterations = hf.iterations;
+    pc.X_OG = hf.X_OG;
+    pc.contact_width = hf.contact_width;
+    pc.opening = std::min(hf.contact_width + 2 * S.approach_margin, G.stroke.max_opening_m);
+    pc.clearance = hf.clearance;
+    if (!hf.converged) {
+      const bool nocontact = hf.reason.find("no contact") != std::string::npos ||
+                             hf.reason.find("lost contact") != std::string::npos;
+      exclude(nocontact ? CandidateStatus::kNoContact
+                        : hf.reason.find("stroke") != std::string::npos ? CandidateStatus::kStroke
+                                                                         : CandidateStatus::kHandFit,
+              "hand fit: " + hf.reason);
+      continue;
+    }
+
+    // Contact and stability at the fitted pose.
+    t0 = Clock::now();
+    ContactOptions co = fit_opts;
+    co.grid = S.contact_grid;
+    std::vector<SoftContact> soft;
+    bool contact_ok = true;
+    int regions = 0;
+    for (int i = 0; i < 2; ++i) {
+      const PadFrame f = pad_frame(pc.X_OG, pc.opening, i);
+      PadContact pcon = S.stress_method == StressMethod::kNumericMesh ? contact_from_mesh(mesh, f, pad, co)
+                                                                      : press_with(f, co);
+      if (pcon.status != ContactStatus::kOk) {
+        contact_ok = false;
+        break;
+      }
+      PadResult& pr = pc.pads[i];
+      pr.area = pcon.area;
+      pr.force = pcon.force;
+      pr.e_n = pcon.e_n;
+      pr.point = pcon.centroid_O;
+      pr.normal = f.n;
+      pr.regions = pcon.regions;
+      pr.region_areas = pcon.region_areas;
+      regions = std::max(regions, pcon.regions);
+      {
+        const Quadric& qs = !two || cons.plane_normal.dot(pcon.centroid_O - cons.plane_point) <= 0
+                                ? (two ? cons.first : q1) : cons.second;
+        // At the surface: the pressure centroid (a mean of surface points, inside a convex
+        // surface) moved onto the quadric by a few Newton steps along the gradient.
+        Eigen::Vector3d ps = pcon.centroid_O;
+        for (int it = 0; it < 4; ++it) {
+          const Eigen::Vector3d g = qs.gradient(ps);
+          const double gg = g.squaredNorm();
+          if (!(gg > 0)) break;
+          ps -= qs.value(ps) / gg * g;
+        }
+        pr.kappa_u = normal_curvature(qs, ps, f.u, f.n);
+        pr.kappa_v = normal_curvature(qs, ps, f.v, f.n);
+      }
+      if (S.stress_method == StressMethod::kClosedForm && !two) {
+        // The local quadratic model (Table II) at the contact, with the closed forms.
+        const LocalModel lm = local_model(pr.kappa_u, pr.kappa_v, pad, co);
+        if (lm.model != StressModel::kOther) pr.e_n = local_model_en(lm);
+      }
+      pr.max_torque = S.friction_mu * S.grip_force * pr.e_n;
+      pr.contact = std::move(pcon);
+      soft.push_back({pr.point, pr.normal, pr.e_n});
+    }
+    if (!contact_ok) {
+      ms_contact += since(t0);
+      exclude(CandidateStatus::kNoContact, "a pad makes no contact at the fitted pose");
+      continue;
+    }
+    if (pc.stress_model == StressModel::kHyperbolicParaboloid) pc.contact_condition = regions >= 2 ? 2 : 1;
+    pc.contact_us = 1e3 * since(t0);
+    const auto t_index = Clock::now();
+    const StabilityResult st = stability_index(soft, obj->com, obj->rho, S.friction_mu);
+    pc.index_us = 1e3 * since(t_index);
+    ms_contact += since(t0);
+    pc.stability_index = st.q;
+    pc.mu_sum_e_n = st.mu_sum_e_n;
+    pc.score = st.q;
+    if (!st.force_closure) {
+      exclude(CandidateStatus::kUnstable, "no force closure (mu = " + num(S.friction_mu) + ")");
+      continue;
+    }
+
+    // Final collision check at the fitted pose and the contact width (pads pressing the target).
+    t0 = Clock::now();
+    {
+      CollisionRequest r1;
+      r1.check_pads = true;
+      r1.pad_allowance_m = S.pad_depth + 1e-4;
+      r1.compute_clearance = false;
+      r1.check_approach = true;
+      const CollisionResult cr = obj->scene->check(G, pc.X_OG, pc.opening, target, r1);
+      double cl = S.support_plane ? plane_clearance(G, pc.X_OG, pc.opening, plane_p, plane_n) : INFINITY;
+      ms_collision += since(t0);
+      if (cr.collides || cl < 0) {
+        pc.collision_flags |= cr.flags | (cl < 0 ? 2 : 0);
+        exclude(CandidateStatus::kCollision, "after the hand fit: " + (cr.collides ? "the " + cr.part + " hits the object"
+                                                                                     : std::string("the gripper touches the support plane")));
+        continue;
+      }
+    }
+
+    // Reach.
+    if (S.check_reach) {
+      t0 = Clock::now();
+      IkRequest ik;
+      ik.X_WT = S.X_WO * pc.X_OG;
+      ik.X_FT = G.X_FG();
+      ik.seed = S.seed;
+      const IkResult ir = solve_ik(S.arm, ik);
+      ms_reach += since(t0);
+      pc.reach_checked = true;
+      pc.reachable = ir.ok;
+      pc.ik_joints = ir.q;
+      pc.ik_limit_margin = ir.limit_margin_rad;
+      if (!ir.ok) {
+        exclude(CandidateStatus::kUnreachable, "PA10: " + ir.reason);
+        continue;
+      }
+    }
+    pc.status = CandidateStatus::kValid;
+    res.valid++;
+    res.valid_by_type[static_cast<int>(c.surface)]++;
+    res.candidates.push_back(std::move(pc));
+  }
+  res.stage_names.insert(res.stage_names.end(), {"collision", "handfit", "contact", "reach"});
+  res.stage_ms.insert(res.stage_ms.end(), {ms_collision, ms_handfit, ms_contact, ms_reach});
+  t_stage = Clock::now();
+
+  // ---- rank ----
+  std::stable_sort(res.candidates.begin(), res.candidates.end(), [](const PlanCandidate& a, const PlanCandidate& b) {
+    const bool va = a.status == CandidateStatus::kValid, vb = b.status == CandidateStatus::kValid;
+    if (va != vb) return va;
+    if (!va) return a.id < b.id;
+    if (std::abs(a.score - b.score) > 1e-9) return a.score > b.score;
+    const double ca = std::isfinite(a.clearance) ? a.clearance : 0, cb = std::isfinite(b.clearance) ? b.clearance : 0;
+    if (std::abs(ca - cb) > 1e-9) return ca > cb;
+    if (std::abs(a.ik_limit_margin - b.ik_limit_margin) > 1e-9) return a.ik_limit_margin > b.ik_limit_margin;
+    return a.id < b.id;
+  });
+  int rank = 1;
+  for (PlanCandidate& c : res.candidates)
+    if (c.status == CandidateStatus::kValid) c.rank = rank++;
+  if (S.max_candidates > 0 && static_cast<int>(res.candidates.size()) > S.max_candidates)
+    res.candidates.resize(S.max_candidates);
+  stage_done("rank");
+
+  res.status = res.valid > 0 ? PlanStatus::kOk : PlanStatus::kNoValidCandidate;
+  std::ostringstream m;
+  m << res.valid << " valid of " << res.generated << " candidates";
+  if (res.valid == 0) {
+    m << "; excluded:";
+    for (int s = 1; s < 8; ++s)
+      if (res.excluded_by_status[s]) m << " " << to_string(static_cast<CandidateStatus>(s)) << " " << res.excluded_by_status[s];
+  }
+  res.message = m.str();
+  res.total_ms = std::chrono::duration<double, std::milli>(Clock::now() - t_start).count();
+  return res;
+}
+
+}  // namespace quadgrasp

@@ -1,0 +1,15 @@
+# Stage 10: the planner (PlanRequest -> PlanResult), clustering cached per mesh hash.
+target_sources(quadgrasp PRIVATE ${CMAKE_CURRENT_SOURCE_DIR}/src/planner/planner.cpp)
+qg_unit_test(planner_test src/planner/test/planner_test.cpp)
+
+add_executable(quadgrasp_plan ${CMAKE_CURRENT_SOURCE_DIR}/tools/plan_main.cpp ${CMAKE_CURRENT_SOURCE_DIR}/tools/json.cpp)
+target_link_libraries(quadgrasp_plan PRIVATE quadgrasp)
+target_compile_options(quadgrasp_plan PRIVATE ${QG_WARNINGS})
+target_compile_definitions(quadgrasp_plan PRIVATE QG_MODELS_DIR="${PROJECT_SOURCE_DIR}/models")
+
+# The planner on the bundled objects, through the real command line.
+add_test(NAME plan_models
+  COMMAND ${QG_PYTHON} -m pytest -q -p no:cacheprovider "${PROJECT_SOURCE_DIR}/tests/python/test_plan_models.py")
+set_tests_properties(plan_models PROPERTIES
+  ENVIRONMENT "PYTHONDONTWRITEBYTECODE=1;QG_SOURCE_DIR=${PROJECT_SOURCE_DIR};QG_PLAN=$<TARGET_FILE:quadgrasp_plan>"
+  TIMEOUT 600)

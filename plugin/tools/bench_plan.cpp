@@ -1,0 +1,123 @@
+// Planner benchmarks (issue 3): stability evaluation per candidate (closed form, numeric on the
+// fitted quadric, numeric on the mesh; the stability index), hand fit per candidate, and the
+// whole plan of the bundled ~10k-triangle objects, cold (clustering recomputed) and cached.
+#include "bench_plan.hpp"
+
+#include "contact/contact.hpp"
+#include "contact/stability.hpp"
+#include "handfit/handfit.hpp"
+#include "mesh/mesh.hpp"
+#include "planner/planner.hpp"
+
+#include <algorithm>
+#include <chrono>
+#include <cstdio>
+#include <filesystem>
+
+namespace quadgrasp::tools {
+
+namespace {
+
+double median(std::vector<double> v) {
+  if (v.empty()) return 0.0;
+  std::sort(v.begin(), v.end());
+  const std::size_t n = v.size();
+  return n % 2 ? v[n / 2] : 0.5 * (v[n / 2 - 1] + v[n / 2]);
+}
+
+template <class F>
+double time_us(F&& f, int reps) {
+  const auto t0 = std::chrono::steady_clock::now();
+  for (int i = 0; i < reps; ++i) f();
+  return std::chrono::duration<double, std::micro>(std::chrono::steady_clock::now() - t0).count() / reps;
+}
+
+volatile double sink = 0;
+
+}  // namespace
+
+Json bench_planner(const std::string& models_dir, int runs, bool quick) {
+  std::vector<std::string> names = {"bowl", "pet_bottle_1", "duck", "teapot", "cat",
+                                    "pet_bottle_2", "tokkuri", "salt_shaker", "squeeze_bottle"};
+  if (quick) names = {"pet_bottle_2", "tokkuri"};
+  Json out = Json::object();
+  Json plan_by = Json::object(), plan_cached_by = Json::object(), tris = Json::object();
+  std::vector<double> cold_all, cached_all;
+  std::vector<double> closed_us, quad_us, mesh_us, index_us, handfit_ms;
+  std::printf("\nplanner (bundled objects, default settings; medians of %d)\n", runs);
+  std::printf("%-15s %9s %10s %11s %7s %7s %12s %10s\n", "object", "triangles", "plan_s", "cached_ms",
+              "cands", "valid", "handfit_ms", "contact_us");
+  for (const std::string& name : names) {
+    const Mesh mesh = load_mesh(models_dir + "/objects/" + name + ".ply");
+    Planner planner;
+    PlanRequest req;
+    req.mesh = &mesh;
+    req.no_cache = true;
+    PlanResult r = planner.plan(req);  // warm-up
+    std::vector<double> cold, cached;
+    for (int i = 0; i < runs; ++i) {
+      req.no_cache = true;
+      cold.push_back(planner.plan(req).total_ms / 1e3);
+    }
+    req.no_cache = false;
+    for (int i = 0; i < runs; ++i) cached.push_back(planner.plan(req).total_ms);
+    std::vector<double> hf, cu;
+    for (const PlanCandidate& c : r.candidates) {
+      if (c.handfit_ms > 0) { hf.push_back(c.handfit_ms); handfit_ms.push_back(c.handfit_ms); }
+      if (c.contact_us > 0) cu.push_back(c.contact_us);
+      if (c.status != CandidateStatus::kValid) continue;
+      // Re-evaluate this candidate's two pads with each method (same pose), and the index.
+      const PadSpec pad{req.settings.gripper.pad.width_m, req.settings.gripper.pad.length_m};
+      ContactOptions co;
+      co.depth = req.settings.pad_depth;
+      co.stiffness = req.settings.gripper.pad.stiffness_pa_per_m;
+      co.grid = req.settings.contact_grid;
+      const int reps = 20;
+      // Closed form: the local model from the two pads' curvatures on the fitted quadric (as
+      // the planner's closed-form method), and e_n from it.
+      closed_us.push_back(time_us([&] {
+        for (int i = 0; i < 2; ++i) {
+          const LocalModel lm = local_model(c.pads[i].kappa_u, c.pads[i].kappa_v, pad, co);
+          sink = sink + local_model_en(lm);
+        }
+      }, 2000));
+      mesh_us.push_back(time_us([&] {
+        for (int i = 0; i < 2; ++i) sink = sink + contact_from_mesh(mesh, pad_frame(c.X_OG, c.opening, i), pad, co).e_n;
+      }, reps));
+      std::vector<SoftContact> sc;
+      for (const PadResult& p : c.pads) sc.push_back({p.point, p.normal, p.e_n});
+      index_us.push_back(time_us([&] { sink = sink + stability_index(sc, r.com, r.rho, 0.5).q; }, reps));
+    }
+    for (double v : cu) quad_us.push_back(v);
+    const double mc = median(cold), mk = median(cached);
+    cold_all.push_back(mc);
+    cached_all.push_back(mk);
+    plan_by.set(name, mc);
+    plan_cached_by.set(name, mk);
+    tris.set(name, static_cast<long>(mesh.num_faces()));
+    std::printf("%-15s %9zu %10.3f %11.1f %7d %7d %12.2f %10.1f\n", name.c_str(), mesh.num_faces(), mc, mk,
+                r.generated, r.valid, median(hf), median(cu));
+  }
+  Json st = Json::object();
+  st.set("closed_form", median(closed_us));
+  st.set("numeric_quadric", median(quad_us));
+  st.set("numeric_mesh", median(mesh_us));
+  st.set("index", median(index_us));
+  std::printf("\nstability_us per candidate (two pads, medians): closed form %.2f, numeric quadric %.1f, "
+              "numeric mesh %.0f; stability index %.1f\n",
+              median(closed_us), median(quad_us), median(mesh_us), median(index_us));
+  std::printf("handfit_ms per candidate (median over %zu fits): %.2f\n", handfit_ms.size(), median(handfit_ms));
+  std::printf("plan_s (median over objects of the per-object medians): %.3f, worst %.3f; cached %.1f ms\n",
+              median(cold_all), *std::max_element(cold_all.begin(), cold_all.end()), median(cached_all));
+  out.set("stability_us", st);
+  out.set("handfit_ms", median(handfit_ms));
+  out.set("plan_s", Json(Json::Object{{"median", median(cold_all)},
+                                      {"worst", *std::max_element(cold_all.begin(), cold_all.end())},
+                                      {"by_object", plan_by}}));
+  out.set("plan_cached_ms", Json(Json::Object{{"median", median(cached_all)}, {"by_object", plan_cached_by}}));
+  out.set("plan_triangles", tris);
+  out.set("plan_runs", runs);
+  return out;
+}
+
+}  // namespace quadgrasp::tools

@@ -1,0 +1,294 @@
+// quadgrasp_plan: plan grasps for meshes (stages 1-10 of DESIGN.md) and print, per object, the
+// candidate counts, the best convex (ellipsoid, cylinder) and the best constriction
+// (hyperboloid, two-surface) candidate with their contact areas, e_n and stability index.
+// With --json, every candidate with its numbers. Exit status: 0 all meshes planned, 1 some
+// mesh failed (its error is printed, the others still run), 2 bad command line.
+#include "json.hpp"
+#include "mesh/mesh.hpp"
+#include "planner/planner.hpp"
+
+#include <cmath>
+#include <cstdio>
+#include <cstdlib>
+#include <filesystem>
+#include <fstream>
+#include <iostream>
+#include <sstream>
+#include <string>
+#include <vector>
+
+#ifndef QG_MODELS_DIR
+#define QG_MODELS_DIR "models"
+#endif
+
+namespace fs = std::filesystem;
+using namespace quadgrasp;
+using tools::Json;
+
+namespace {
+
+const char* kUsage =
+    "usage: quadgrasp_plan [MESH ...] [options]\n"
+    "  Plan parallel-gripper grasps (quadric surfaces, constrictions, soft-finger stability)\n"
+    "  for each mesh standing at the PA10's default placement. Without MESH: every bundled\n"
+    "  object (models/objects/*.ply).\n"
+    "options:\n"
+    "  --scale S         scale applied to the mesh coordinates (default 1: metres)\n"
+    "  --level MM        clustering error level in millimetres; repeatable (default 0.5 1 2 5)\n"
+    "  --mu MU           friction coefficient (default 0.5)\n"
+    "  --depth MM        pad depth past first touch in millimetres (default 2)\n"
+    "  --method M        e_n from: auto | closed | quadric | mesh (default auto = quadric)\n"
+    "  --gripper FILE    gripper description (default models/gripper.json)\n"
+    "  --no-table        no support plane; --no-reach: skip the PA10 reach check\n"
+    "  --json PATH       write every candidate as JSON to PATH ('-' for stdout)\n"
+    "  --models-dir DIR  where the bundled models are (default: the source tree's models/)\n"
+    "  -q, --quiet       no table\n";
+
+[[noreturn]] void usage_error(const std::string& msg) {
+  std::cerr << "quadgrasp_plan: " << msg << "\n(run with --help for usage)\n";
+  std::exit(2);
+}
+
+double parse_number(const std::string& flag, const std::string& v) {
+  char* end = nullptr;
+  const double d = std::strtod(v.c_str(), &end);
+  if (v.empty() || *end != '\0' || !std::isfinite(d)) usage_error(flag + " wants a number, got '" + v + "'");
+  return d;
+}
+
+Json vec3(const Eigen::Vector3d& v) { return Json(Json::Array{v.x(), v.y(), v.z()}); }
+
+bool is_constriction(GraspSurface s) {
+  return s == GraspSurface::kHyperboloid || s == GraspSurface::kConstriction;
+}
+
+const char* stress_name(StressModel m) { return to_string(m); }
+
+Json candidate_json(const PlanCandidate& c) {
+  Json j = Json::object();
+  j.set("id", c.id);
+  j.set("rank", c.rank);
+  j.set("surface", to_string(c.surface));
+  j.set("pattern", c.pattern);
+  Json cl = Json::array();
+  for (int k : c.clusters) cl.push(k);
+  j.set("clusters", cl);
+  j.set("level_m", c.level);
+  j.set("status", to_string(c.status));
+  j.set("reason", c.reason);
+  j.set("position_m", vec3(c.X_OG.translation()));
+  j.set("approach", vec3(c.X_OG.linear().col(2)));
+  j.set("closing", vec3(c.X_OG.linear().col(1)));
+  j.set("nominal_width_m", c.nominal_width);
+  j.set("opening_m", c.opening);
+  j.set("contact_width_m", c.contact_width);
+  j.set("stress_model", stress_name(c.stress_model));
+  j.set("contact_condition", c.contact_condition);
+  Json pads = Json::array();
+  for (const PadResult& p : c.pads) {
+    Json pj = Json::object();
+    pj.set("area_m2", p.area);
+    pj.set("force_n", p.force);
+    pj.set("e_n_m", p.e_n);
+    pj.set("max_torque_nm", p.max_torque);
+    pj.set("regions", p.regions);
+    Json ra = Json::array();
+    for (double a : p.region_areas) ra.push(a);
+    pj.set("region_areas_m2", ra);
+    pj.set("point_m", vec3(p.point));
+    pads.push(pj);
+  }
+  j.set("pads", pads);
+  j.set("stability_index_m", c.stability_index);
+  j.set("mu_sum_e_n_m", c.mu_sum_e_n);
+  j.set("clearance_m", std::isfinite(c.clearance) ? Json(c.clearance) : Json(nullptr));
+  j.set("collision_flags", c.collision_flags);
+  j.set("reachable", c.reachable);
+  j.set("handfit_converged", c.handfit_converged);
+  j.set("handfit_residual_m", c.handfit_residual);
+  j.set("handfit_iterations", c.handfit_iterations);
+  return j;
+}
+
+std::string fmt(double v, int prec) {
+  char b[64];
+  std::snprintf(b, sizeof b, "%.*f", prec, v);
+  return b;
+}
+
+std::string row(const char* label, const PlanCandidate* c) {
+  if (!c) return std::string("  ") + label + ": none valid\n";
+  std::ostringstream s;
+  s << "  " << label << ": #" << c->rank << " " << to_string(c->surface) << " (" << stress_name(c->stress_model);
+  if (c->contact_condition) s << ", CC" << c->contact_condition;
+  s << ") area " << fmt(c->pads[0].area * 1e4, 2) << "/" << fmt(c->pads[1].area * 1e4, 2) << " cm2, e_n "
+    << fmt(c->pads[0].e_n * 1e3, 2) << "/" << fmt(c->pads[1].e_n * 1e3, 2) << " mm, index "
+    << fmt(c->stability_index * 1e3, 3) << " mm, mu*sum(e_n) " << fmt(c->mu_sum_e_n * 1e3, 2) << " mm\n";
+  return s.str();
+}
+
+}  // namespace
+
+int main(int argc, char** argv) {
+  std::vector<std::string> inputs;
+  std::string json_path, models_dir, gripper_path;
+  double scale = 1.0;
+  bool quiet = false;
+  PlannerSettings settings;
+  std::vector<double> levels;
+  if (const char* e = std::getenv("QG_MODELS_DIR")) models_dir = e;
+  for (int i = 1; i < argc; ++i) {
+    const std::string a = argv[i];
+    auto value = [&](const std::string& flag) -> std::string {
+      if (i + 1 >= argc) usage_error(flag + " needs a value");
+      return argv[++i];
+    };
+    if (a == "-h" || a == "--help") {
+      std::cout << kUsage;
+      return 0;
+    } else if (a == "--scale") {
+      scale = parse_number(a, value(a));
+      if (!(scale > 0)) usage_error("--scale must be positive, got " + std::to_string(scale));
+    } else if (a == "--level") {
+      const double mm = parse_number(a, value(a));
+      if (!(mm > 0)) usage_error("--level must be positive (millimetres), got " + std::to_string(mm));
+      levels.push_back(mm / 1000.0);
+    } else if (a == "--mu") {
+      settings.friction_mu = parse_number(a, value(a));
+    } else if (a == "--depth") {
+      settings.pad_depth = parse_number(a, value(a)) / 1000.0;
+    } else if (a == "--method") {
+      const std::string m = value(a);
+      if (m == "auto") settings.stress_method = StressMethod::kAuto;
+      else if (m == "closed") settings.stress_method = StressMethod::kClosedForm;
+      else if (m == "quadric") settings.stress_method = StressMethod::kNumericQuadric;
+      else if (m == "mesh") settings.stress_method = StressMethod::kNumericMesh;
+      else usage_error("--method must be auto, closed, quadric or mesh, got '" + m + "'");
+    } else if (a == "--gripper") {
+      gripper_path = value(a);
+    } else if (a == "--no-table") {
+      settings.support_plane = false;
+    } else if (a == "--no-reach") {
+      settings.check_reach = false;
+    } else if (a == "--json") {
+      json_path = value(a);
+    } else if (a == "--models-dir") {
+      models_dir = value(a);
+    } else if (a == "-q" || a == "--quiet") {
+      quiet = true;
+    } else if (!a.empty() && a[0] == '-') {
+      usage_error("unknown option " + a);
+    } else {
+      inputs.push_back(a);
+    }
+  }
+  if (!levels.empty()) settings.error_levels = levels;
+  if (models_dir.empty()) models_dir = QG_MODELS_DIR;
+  try {
+    settings.gripper = load_gripper(gripper_path.empty() ? models_dir + "/gripper.json" : gripper_path);
+    settings.validate();
+  } catch (const std::exception& e) {
+    usage_error(e.what());
+  }
+  if (inputs.empty()) {
+    const fs::path dir = fs::path(models_dir) / "objects";
+    std::error_code ec;
+    std::vector<std::string> found;
+    for (const auto& e : fs::directory_iterator(dir, ec))
+      if (e.path().extension() == ".ply") found.push_back(e.path().string());
+    if (found.empty()) usage_error("no meshes given and none found in " + dir.string());
+    std::sort(found.begin(), found.end());
+    inputs = found;
+  }
+
+  Planner planner;
+  Json all = Json::array();
+  int failures = 0;
+  for (const std::string& path : inputs) {
+    const std::string name = fs::path(path).stem().string();
+    try {
+      MeshLoadOptions lo;
+      lo.scale = scale;
+      const Mesh mesh = load_mesh(path, lo);
+      PlanRequest req;
+      req.mesh = &mesh;
+      req.settings = settings;
+      const PlanResult r = planner.plan(req);
+      const PlanCandidate* best_convex = nullptr;
+      const PlanCandidate* best_cons = nullptr;
+      for (const PlanCandidate& c : r.candidates) {
+        if (c.status != CandidateStatus::kValid) continue;
+        if (is_constriction(c.surface)) { if (!best_cons) best_cons = &c; }
+        else if (!best_convex) best_convex = &c;
+      }
+      if (!quiet) {
+        std::cout << name << ": " << r.message << " (" << fmt(r.total_ms, 0) << " ms";
+        for (std::size_t i = 0; i < r.stage_names.size(); ++i)
+          std::cout << (i ? ", " : "; ") << r.stage_names[i] << " " << fmt(r.stage_ms[i], 0);
+        std::cout << ")\n  generated ell/cyl/hyp/con " << r.generated_by_type[1] << "/" << r.generated_by_type[2]
+                  << "/" << r.generated_by_type[3] << "/" << r.generated_by_type[4] << ", valid "
+                  << r.valid_by_type[1] << "/" << r.valid_by_type[2] << "/" << r.valid_by_type[3] << "/"
+                  << r.valid_by_type[4] << "; excluded";
+        for (int s = 1; s < 8; ++s)
+          if (r.excluded_by_status[s]) std::cout << " " << to_string(static_cast<CandidateStatus>(s)) << " " << r.excluded_by_status[s];
+        std::cout << "\n" << row("best convex", best_convex) << row("best constriction", best_cons);
+      }
+      Json o = Json::object();
+      o.set("name", name);
+      o.set("path", path);
+      o.set("status", to_string(r.status));
+      o.set("message", r.message);
+      o.set("mesh_hash", r.mesh_hash);
+      o.set("total_ms", r.total_ms);
+      Json st = Json::object();
+      for (std::size_t i = 0; i < r.stage_names.size(); ++i) st.set(r.stage_names[i], r.stage_ms[i]);
+      o.set("stage_ms", st);
+      o.set("com_m", vec3(r.com));
+      o.set("rho_m", r.rho);
+      Json lv = Json::array(), cp = Json::array();
+      for (std::size_t i = 0; i < r.error_levels.size(); ++i) {
+        lv.push(r.error_levels[i]);
+        cp.push(r.clusters_per_level[i]);
+      }
+      o.set("error_levels_m", lv);
+      o.set("clusters_per_level", cp);
+      const char* names[5] = {"", "ellipsoid", "cylinder", "hyperboloid", "constriction"};
+      Json gen = Json::object(), val = Json::object(), exc = Json::object();
+      for (int t = 1; t <= 4; ++t) {
+        gen.set(names[t], r.generated_by_type[t]);
+        val.set(names[t], r.valid_by_type[t]);
+      }
+      for (int s = 1; s < 8; ++s) exc.set(to_string(static_cast<CandidateStatus>(s)), r.excluded_by_status[s]);
+      o.set("generated", gen);
+      o.set("valid", val);
+      o.set("excluded", exc);
+      o.set("best_convex", best_convex ? candidate_json(*best_convex) : Json(nullptr));
+      o.set("best_constriction", best_cons ? candidate_json(*best_cons) : Json(nullptr));
+      Json cs = Json::array();
+      for (const PlanCandidate& c : r.candidates) cs.push(candidate_json(c));
+      o.set("candidates", cs);
+      all.push(o);
+    } catch (const std::exception& e) {
+      ++failures;
+      std::cerr << "quadgrasp_plan: " << path << ": " << e.what() << "\n";
+      Json o = Json::object();
+      o.set("name", name);
+      o.set("path", path);
+      o.set("error", e.what());
+      all.push(o);
+    }
+  }
+  if (!json_path.empty()) {
+    const std::string text = all.dump() + "\n";
+    if (json_path == "-") {
+      std::cout << text;
+    } else {
+      std::ofstream f(json_path);
+      if (!f || !(f << text)) {
+        std::cerr << "quadgrasp_plan: cannot write " << json_path << "\n";
+        return 1;
+      }
+    }
+  }
+  return failures ? 1 : 0;
+}

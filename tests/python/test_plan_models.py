@@ -1,0 +1,118 @@
+"""The planner on the nine bundled objects (quadgrasp_plan, path in QG_PLAN), at the PA10's
+default placement with the bundled gripper:
+
+- every object gets at least one valid grasp (the gripper's defaults grasp everything somewhere);
+- PET bottle 2 and the squeeze bottle get hyperboloid candidates, PET bottle 1 cylinder ones, the
+  duck two-surface constriction candidates; valid hyperboloid grasps sit at the manifest's
+  waists and necks (tokkuri: its neck);
+- every candidate is accounted for (valid + excluded by reason == generated), excluded ones say
+  why, valid ones carry their contact numbers;
+- the result is deterministic (two runs, identical JSON).
+
+Whether the best constriction grasp outranks the best convex one is a measured outcome, written
+to docs/planning.md by scripts/plan_table.py, not asserted here object by object."""
+import json
+import os
+import subprocess
+from pathlib import Path
+
+import pytest
+
+ROOT = Path(os.environ.get("QG_SOURCE_DIR", Path(__file__).resolve().parents[2]))
+MODELS = ROOT / "models" / "objects"
+
+
+def run_plan(*args):
+    exe = os.environ.get("QG_PLAN")
+    assert exe and Path(exe).exists(), "set QG_PLAN to the quadgrasp_plan binary (CTest does)"
+    return subprocess.run([exe, *args], capture_output=True, text=True, timeout=600)
+
+
+@pytest.fixture(scope="module")
+def plans():
+    manifest = json.loads((MODELS / "manifest.json").read_text())
+    out = run_plan("--json", "-", "-q")
+    assert out.returncode == 0, out.stderr
+    doc = json.loads(out.stdout)
+    by = {o["name"]: o for o in doc}
+    assert set(by) == {m["name"] for m in manifest}
+    return {m["name"]: m for m in manifest}, by, out.stdout
+
+
+def valid(o, surface=None):
+    return [c for c in o["candidates"] if c["status"] == "valid" and (surface is None or c["surface"] == surface)]
+
+
+def test_every_object_has_a_valid_grasp(plans):
+    _, by, _ = plans
+    for name, o in by.items():
+        assert "error" not in o, (name, o.get("error"))
+        assert valid(o), f"{name}: {o['message']}"
+
+
+def test_expected_candidate_types(plans):
+    _, by, _ = plans
+    assert by["pet_bottle_2"]["generated"]["hyperboloid"] > 0
+    assert by["squeeze_bottle"]["generated"]["hyperboloid"] > 0
+    assert valid(by["pet_bottle_2"], "hyperboloid") and valid(by["squeeze_bottle"], "hyperboloid")
+    assert by["pet_bottle_1"]["generated"]["cylinder"] > 0 and valid(by["pet_bottle_1"], "cylinder")
+    assert by["duck"]["generated"]["constriction"] > 0
+    # The tokkuri's smooth neck is one hyperboloid at every level (docs/method.md): its
+    # constriction grasp is a hyperboloid grasp at the neck.
+    assert valid(by["tokkuri"], "hyperboloid")
+
+
+def test_waist_grasps_sit_at_the_manifest_constrictions(plans):
+    manifest, by, _ = plans
+    for name in ("pet_bottle_2", "squeeze_bottle", "tokkuri", "salt_shaker"):
+        heights = [c["z_m"] for c in manifest[name]["constrictions"]]
+        hyp = valid(by[name], "hyperboloid")
+        assert hyp, name
+        best = hyp[0]  # sorted by rank
+        z = best["position_m"][2]
+        assert min(abs(z - h) for h in heights) < 0.012, (name, z, heights)
+
+
+def test_every_candidate_accounted_for(plans):
+    _, by, _ = plans
+    for name, o in by.items():
+        gen = sum(o["generated"].values())
+        assert len(o["candidates"]) == gen, name
+        assert sum(o["valid"].values()) + sum(o["excluded"].values()) == gen, name
+        ranks = [c["rank"] for c in o["candidates"] if c["status"] == "valid"]
+        assert ranks == list(range(1, len(ranks) + 1)), name
+        for c in o["candidates"]:
+            if c["status"] == "valid":
+                assert c["reason"] == ""
+                assert c["stability_index_m"] > 0 and c["handfit_converged"] and c["reachable"]
+                for p in c["pads"]:
+                    assert p["area_m2"] > 0 and p["e_n_m"] > 0 and p["force_n"] > 0
+                assert c["mu_sum_e_n_m"] == pytest.approx(0.5 * sum(p["e_n_m"] for p in c["pads"]), rel=1e-8)
+            else:
+                assert c["reason"], (name, c["surface"], c["status"])
+        scores = [c["stability_index_m"] for c in o["candidates"] if c["status"] == "valid"]
+        # By index; ties within 1e-9 m are broken by clearance, then reach margin.
+        assert all(b <= a + 1e-9 for a, b in zip(scores, scores[1:])), name
+
+
+def test_deterministic(plans):
+    _, _, first = plans
+    again = run_plan("--json", "-", "-q", str(MODELS / "tokkuri.ply"), str(MODELS / "duck.ply"))
+    assert again.returncode == 0
+    a = {o["name"]: o for o in json.loads(first)}
+    b = {o["name"]: o for o in json.loads(again.stdout)}
+    for name in b:
+        ka = [{k: v for k, v in c.items()} for c in a[name]["candidates"]]
+        kb = [{k: v for k, v in c.items()} for c in b[name]["candidates"]]
+        assert ka == kb, name
+
+
+def test_bad_command_lines():
+    r = run_plan("--mu", "-1")
+    assert r.returncode == 2 and "friction_mu must be in [0, 5], got -1" in r.stderr
+    r = run_plan("--method", "magic")
+    assert r.returncode == 2 and "--method must be auto, closed, quadric or mesh" in r.stderr
+    r = run_plan("--gripper", "/nonexistent/gripper.json")
+    assert r.returncode == 2 and "/nonexistent/gripper.json" in r.stderr
+    r = run_plan("/nonexistent/mesh.ply")
+    assert r.returncode == 1 and "/nonexistent/mesh.ply" in r.stderr

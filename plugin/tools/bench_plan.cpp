@@ -43,7 +43,7 @@ Json bench_planner(const std::string& models_dir, int runs, bool quick) {
   Json out = Json::object();
   Json plan_by = Json::object(), plan_cached_by = Json::object(), tris = Json::object();
   std::vector<double> cold_all, cached_all;
-  std::vector<double> closed_us, quad_us, mesh_us, index_us, handfit_ms;
+  std::vector<double> closed_us, ref_us, local_us, quad_us, mesh_us, index_us, handfit_ms;
   std::printf("\nplanner (bundled objects, default settings; medians of %d)\n", runs);
   std::printf("%-15s %9s %10s %11s %7s %7s %12s %10s\n", "object", "triangles", "plan_s", "cached_ms",
               "cands", "valid", "handfit_ms", "contact_us");
@@ -73,14 +73,32 @@ Json bench_planner(const std::string& models_dir, int runs, bool quick) {
       co.stiffness = req.settings.gripper.pad.stiffness_pa_per_m;
       co.grid = req.settings.contact_grid;
       const int reps = 20;
-      // Closed form: the local model from the two pads' curvatures on the fitted quadric (as
-      // the planner's closed-form method), and e_n from it.
-      closed_us.push_back(time_us([&] {
+      // The local model (Table II) of each pad from the fitted quadric's curvatures at the
+      // contact. closed_form: eq. (10) / the exact paraboloid value / eq. (12) on its
+      // semi-axes, for the candidates whose model has one (paraboloid, parabolic cylinder);
+      // reference: the numeric integral of (7)/(8) over the pad for the model's field;
+      // local_model: model + e_n as the planner's closed-form method does it (the reference
+      // integral where the pad clips the region or no closed form exists).
+      LocalModel lm[2];
+      for (int i = 0; i < 2; ++i) lm[i] = local_model(c.pads[i].kappa_u, c.pads[i].kappa_v, pad, co);
+      if (lm[0].model == StressModel::kParaboloid || lm[0].model == StressModel::kParabolicCylinder) {
+        closed_us.push_back(time_us([&] {
+          for (int i = 0; i < 2; ++i)
+            sink = sink + (lm[i].model == StressModel::kParaboloid
+                               ? en_exact_paraboloid(lm[i].a, lm[i].b) + en_closed_form_paraboloid(lm[i].a, lm[i].b)
+                               : en_closed_form_parabolic_cylinder(lm[i].a, lm[i].b));
+        }, 2000));
+      }
+      if (lm[0].model != StressModel::kOther && lm[1].model != StressModel::kOther)
+        ref_us.push_back(time_us([&] {
+          for (int i = 0; i < 2; ++i) sink = sink + integrate_local_model(lm[i]).e_n;
+        }, 200));
+      local_us.push_back(time_us([&] {
         for (int i = 0; i < 2; ++i) {
-          const LocalModel lm = local_model(c.pads[i].kappa_u, c.pads[i].kappa_v, pad, co);
-          sink = sink + local_model_en(lm);
+          const LocalModel m = local_model(c.pads[i].kappa_u, c.pads[i].kappa_v, pad, co);
+          sink = sink + local_model_en(m);
         }
-      }, 2000));
+      }, 200));
       mesh_us.push_back(time_us([&] {
         for (int i = 0; i < 2; ++i) sink = sink + contact_from_mesh(mesh, pad_frame(c.X_OG, c.opening, i), pad, co).e_n;
       }, reps));
@@ -100,12 +118,16 @@ Json bench_planner(const std::string& models_dir, int runs, bool quick) {
   }
   Json st = Json::object();
   st.set("closed_form", median(closed_us));
-  st.set("numeric_quadric", median(quad_us));
+  st.set("reference_integral", median(ref_us));
+  st.set("local_model", median(local_us));
+  st.set("numeric_quadric_grid", median(quad_us));
   st.set("numeric_mesh", median(mesh_us));
   st.set("index", median(index_us));
-  std::printf("\nstability_us per candidate (two pads, medians): closed form %.2f, numeric quadric %.1f, "
-              "numeric mesh %.0f; stability index %.1f\n",
-              median(closed_us), median(quad_us), median(mesh_us), median(index_us));
+  std::printf("\nstability_us per candidate (two pads, medians): closed form %.2f (%zu candidates with one), "
+              "reference integral %.1f, local model as planned %.1f, grid on the fitted quadric %.1f "
+              "(32 x 32, with the contact bookkeeping), grid on the mesh %.0f; stability index %.1f\n",
+              median(closed_us), closed_us.size(), median(ref_us), median(local_us), median(quad_us),
+              median(mesh_us), median(index_us));
   std::printf("handfit_ms per candidate (median over %zu fits): %.2f\n", handfit_ms.size(), median(handfit_ms));
   std::printf("plan_s (median over objects of the per-object medians): %.3f, worst %.3f; cached %.1f ms\n",
               median(cold_all), *std::max_element(cold_all.begin(), cold_all.end()), median(cached_all));

@@ -12,6 +12,7 @@
 #include <cmath>
 #include <cstring>
 #include <list>
+#include <optional>
 #include <set>
 #include <sstream>
 
@@ -190,6 +191,29 @@ struct Work {
   double level;
 };
 
+struct Exclusion {
+  CandidateStatus status;
+  std::string reason;
+};
+
+// The same key for a candidate and its finger-swapped twin (closing direction reversed).
+std::string twin_key(const Candidate& c, double level) {
+  std::ostringstream k;
+  k << static_cast<int>(c.surface) << ':' << level;
+  for (int n : c.nodes) k << ':' << n;
+  const Eigen::Vector3d p = c.X_OG.translation(), a = c.X_OG.linear().col(2);
+  Eigen::Vector3d y = c.X_OG.linear().col(1);
+  for (int i = 0; i < 3; ++i) {
+    if (std::abs(y(i)) > 1e-9) {
+      if (y(i) < 0) y = -y;
+      break;
+    }
+  }
+  for (int i = 0; i < 3; ++i) k << ':' << std::llround(p(i) * 1e8);
+  for (int i = 0; i < 3; ++i) k << ':' << std::llround(a(i) * 1e8) << ':' << std::llround(y(i) * 1e8);
+  return k.str();
+}
+
 }  // namespace
 
 struct Planner::Impl {
@@ -250,10 +274,14 @@ PlanResult Planner::plan(const PlanRequest& request) {
     obj->tree = build_merge_tree(mesh);
     obj->com = center_of_mass(mesh);
     for (const auto& v : mesh.vertices) obj->rho = std::max(obj->rho, (v - obj->com).norm());
+    stage_done("clustering");
     obj->scene = std::make_unique<CollisionScene>(mesh);
     impl_->insert(obj);
+    stage_done("collision_scene");
+  } else {
+    stage_done("clustering");
+    stage_done("collision_scene");
   }
-  stage_done("clustering");
   res.com = obj->com;
   res.rho = obj->rho;
 
@@ -309,6 +337,7 @@ PlanResult Planner::plan(const PlanRequest& request) {
   };
 
   res.candidates.reserve(work.size());
+  std::map<std::string, std::pair<PlanCandidate, std::optional<Exclusion>>> twins;
   int next_id = 1;
   for (Work& w : work) {
     const Candidate& c = w.cand;
@@ -458,92 +487,125 @@ PlanResult Planner::plan(const PlanRequest& request) {
       }
     }
 
-    // Hand fit.
-    t0 = Clock::now();
-    const HandFitResult hf = fit_hand(pc.X_OG, pc.opening, pad, hobj, hopt);
-    pc.handfit_ms = since(t0);
-    ms_handfit += pc.handfit_ms;
-    pc.handfit_converged = hf.converged;
-    pc.handfit_residual = hf.residual;
-    pc.handfit_iterations = hf.iterations;
-    pc.X_OG = hf.X_OG;
-    pc.contact_width = hf.contact_width;
-    pc.opening = std::min(hf.contact_width + 2 * S.approach_margin, G.stroke.max_opening_m);
-    pc.clearance = hf.clearance;
-    if (!hf.converged) {
-      const bool nocontact = hf.reason.find("no contact") != std::string::npos ||
-                             hf.reason.find("lost contact") != std::string::npos;
-      exclude(nocontact ? CandidateStatus::kNoContact
-                        : hf.reason.find("stroke") != std::string::npos ? CandidateStatus::kStroke
-                                                                         : CandidateStatus::kHandFit,
-              "hand fit: " + hf.reason);
-      continue;
-    }
+    // Hand fit, contact and stability. A candidate and its finger-swapped twin (the same grasp
+    // with the closing direction reversed, i.e. turned by pi about the approach axis) give the
+    // same fit and contacts with the pads exchanged: computed once, mirrored for the twin.
+    auto fit_and_evaluate = [&]() -> std::optional<Exclusion> {
+      // Hand fit.
+      t0 = Clock::now();
+      const HandFitResult hf = fit_hand(pc.X_OG, pc.opening, pad, hobj, hopt);
+      pc.handfit_ms = since(t0);
+      ms_handfit += pc.handfit_ms;
+      pc.handfit_converged = hf.converged;
+      pc.handfit_residual = hf.residual;
+      pc.handfit_iterations = hf.iterations;
+      pc.X_OG = hf.X_OG;
+      pc.contact_width = hf.contact_width;
+      pc.opening = std::min(hf.contact_width + 2 * S.approach_margin, G.stroke.max_opening_m);
+      pc.clearance = hf.clearance;
+      if (!hf.converged) {
+        const bool nocontact = hf.reason.find("no contact") != std::string::npos ||
+                               hf.reason.find("lost contact") != std::string::npos;
+        return Exclusion{nocontact ? CandidateStatus::kNoContact
+                                   : hf.reason.find("stroke") != std::string::npos ? CandidateStatus::kStroke
+                                                                                    : CandidateStatus::kHandFit,
+                         "hand fit: " + hf.reason};
+      }
 
-    // Contact and stability at the fitted pose.
-    t0 = Clock::now();
-    ContactOptions co = fit_opts;
-    co.grid = S.contact_grid;
-    std::vector<SoftContact> soft;
-    bool contact_ok = true;
-    int regions = 0;
-    for (int i = 0; i < 2; ++i) {
-      const PadFrame f = pad_frame(pc.X_OG, pc.opening, i);
-      PadContact pcon = S.stress_method == StressMethod::kNumericMesh ? contact_from_mesh(mesh, f, pad, co)
-                                                                      : press_with(f, co);
-      if (pcon.status != ContactStatus::kOk) {
-        contact_ok = false;
-        break;
-      }
-      PadResult& pr = pc.pads[i];
-      pr.area = pcon.area;
-      pr.force = pcon.force;
-      pr.e_n = pcon.e_n;
-      pr.point = pcon.centroid_O;
-      pr.normal = f.n;
-      pr.regions = pcon.regions;
-      pr.region_areas = pcon.region_areas;
-      regions = std::max(regions, pcon.regions);
-      {
-        const Quadric& qs = !two || cons.plane_normal.dot(pcon.centroid_O - cons.plane_point) <= 0
-                                ? (two ? cons.first : q1) : cons.second;
-        // At the surface: the pressure centroid (a mean of surface points, inside a convex
-        // surface) moved onto the quadric by a few Newton steps along the gradient.
-        Eigen::Vector3d ps = pcon.centroid_O;
-        for (int it = 0; it < 4; ++it) {
-          const Eigen::Vector3d g = qs.gradient(ps);
-          const double gg = g.squaredNorm();
-          if (!(gg > 0)) break;
-          ps -= qs.value(ps) / gg * g;
+      // Contact and stability at the fitted pose.
+      t0 = Clock::now();
+      ContactOptions co = fit_opts;
+      co.grid = S.contact_grid;
+      std::vector<SoftContact> soft;
+      bool contact_ok = true;
+      int regions = 0;
+      for (int i = 0; i < 2; ++i) {
+        const PadFrame f = pad_frame(pc.X_OG, pc.opening, i);
+        PadContact pcon = S.stress_method == StressMethod::kNumericMesh ? contact_from_mesh(mesh, f, pad, co)
+                                                                        : press_with(f, co);
+        if (pcon.status != ContactStatus::kOk) {
+          contact_ok = false;
+          break;
         }
-        pr.kappa_u = normal_curvature(qs, ps, f.u, f.n);
-        pr.kappa_v = normal_curvature(qs, ps, f.v, f.n);
+        PadResult& pr = pc.pads[i];
+        pr.area = pcon.area;
+        pr.force = pcon.force;
+        pr.e_n = pcon.e_n;
+        pr.point = pcon.centroid_O;
+        pr.normal = f.n;
+        pr.regions = pcon.regions;
+        pr.region_areas = pcon.region_areas;
+        regions = std::max(regions, pcon.regions);
+        {
+          const Quadric& qs = !two || cons.plane_normal.dot(pcon.centroid_O - cons.plane_point) <= 0
+                                  ? (two ? cons.first : q1) : cons.second;
+          // At the surface: the pressure centroid (a mean of surface points, inside a convex
+          // surface) moved onto the quadric by a few Newton steps along the gradient.
+          Eigen::Vector3d ps = pcon.centroid_O;
+          for (int it = 0; it < 4; ++it) {
+            const Eigen::Vector3d g = qs.gradient(ps);
+            const double gg = g.squaredNorm();
+            if (!(gg > 0)) break;
+            ps -= qs.value(ps) / gg * g;
+          }
+          pr.kappa_u = normal_curvature(qs, ps, f.u, f.n);
+          pr.kappa_v = normal_curvature(qs, ps, f.v, f.n);
+        }
+        if (S.stress_method == StressMethod::kClosedForm && !two) {
+          // The local quadratic model (Table II) at the contact, with the closed forms.
+          const LocalModel lm = local_model(pr.kappa_u, pr.kappa_v, pad, co);
+          if (lm.model != StressModel::kOther) pr.e_n = local_model_en(lm);
+        }
+        pr.max_torque = S.friction_mu * S.grip_force * pr.e_n;
+        pr.contact = std::move(pcon);
+        soft.push_back({pr.point, pr.normal, pr.e_n});
       }
-      if (S.stress_method == StressMethod::kClosedForm && !two) {
-        // The local quadratic model (Table II) at the contact, with the closed forms.
-        const LocalModel lm = local_model(pr.kappa_u, pr.kappa_v, pad, co);
-        if (lm.model != StressModel::kOther) pr.e_n = local_model_en(lm);
+      if (!contact_ok) {
+        ms_contact += since(t0);
+        return Exclusion{CandidateStatus::kNoContact, "a pad makes no contact at the fitted pose"};
       }
-      pr.max_torque = S.friction_mu * S.grip_force * pr.e_n;
-      pr.contact = std::move(pcon);
-      soft.push_back({pr.point, pr.normal, pr.e_n});
-    }
-    if (!contact_ok) {
+      if (pc.stress_model == StressModel::kHyperbolicParaboloid) pc.contact_condition = regions >= 2 ? 2 : 1;
+      pc.contact_us = 1e3 * since(t0);
+      const auto t_index = Clock::now();
+      const StabilityResult st = stability_index(soft, obj->com, obj->rho, S.friction_mu);
+      pc.index_us = 1e3 * since(t_index);
       ms_contact += since(t0);
-      exclude(CandidateStatus::kNoContact, "a pad makes no contact at the fitted pose");
-      continue;
+      pc.stability_index = st.q;
+      pc.mu_sum_e_n = st.mu_sum_e_n;
+      pc.score = st.q;
+      if (!st.force_closure) {
+        return Exclusion{CandidateStatus::kUnstable, "no force closure (mu = " + num(S.friction_mu) + ")"};
+      }
+      return std::nullopt;
+    };
+    std::optional<Exclusion> ex;
+    const std::string tkey = twin_key(c, w.level);
+    auto twin = twins.find(tkey);
+    if (twin != twins.end()) {
+      const PlanCandidate& t = twin->second.first;
+      Eigen::Isometry3d flip = Eigen::Isometry3d::Identity();
+      flip.linear() = Eigen::Vector3d(-1, -1, 1).asDiagonal();
+      pc.X_OG = t.X_OG * flip;
+      pc.contact_width = t.contact_width;
+      pc.opening = t.opening;
+      pc.clearance = t.clearance;
+      pc.handfit_converged = t.handfit_converged;
+      pc.handfit_residual = t.handfit_residual;
+      pc.handfit_iterations = t.handfit_iterations;
+      pc.pads = {t.pads[1], t.pads[0]};
+      pc.contact_condition = t.contact_condition;
+      pc.stability_index = t.stability_index;
+      pc.mu_sum_e_n = t.mu_sum_e_n;
+      pc.score = t.score;
+      pc.twin_of = t.id;
+      ex = twin->second.second;
+      if (ex) ex->reason += " (as its finger-swapped twin #" + std::to_string(t.id) + ")";
+    } else {
+      ex = fit_and_evaluate();
+      twins.emplace(tkey, std::make_pair(pc, ex));
     }
-    if (pc.stress_model == StressModel::kHyperbolicParaboloid) pc.contact_condition = regions >= 2 ? 2 : 1;
-    pc.contact_us = 1e3 * since(t0);
-    const auto t_index = Clock::now();
-    const StabilityResult st = stability_index(soft, obj->com, obj->rho, S.friction_mu);
-    pc.index_us = 1e3 * since(t_index);
-    ms_contact += since(t0);
-    pc.stability_index = st.q;
-    pc.mu_sum_e_n = st.mu_sum_e_n;
-    pc.score = st.q;
-    if (!st.force_closure) {
-      exclude(CandidateStatus::kUnstable, "no force closure (mu = " + num(S.friction_mu) + ")");
+    if (ex) {
+      exclude(ex->status, ex->reason);
       continue;
     }
 

@@ -52,7 +52,7 @@ struct PlannerSettings {
   /// Each pad starts this far from the surface (the approach opening is the width + 2x), m.
   double approach_margin = 0.005;
   int contact_grid = 32;           // cells per pad side for the final contact evaluation
-  int handfit_grid = 8;            // the same during the hand fit
+  int handfit_grid = 6;            // the same during the hand fit
   int handfit_max_evaluations = 200;
   double handfit_tolerance = 2e-4; // m: the pads must seat within this of the same depth
   /// Return at most this many candidates (valid first); 0 = all.
@@ -129,6 +129,9 @@ struct PlanCandidate {
   double handfit_ms = 0.0;         // wall time of this candidate's hand fit (0: not run)
   double contact_us = 0.0;         // wall time of both pads' contact evaluation (0: not run)
   double index_us = 0.0;           // wall time of the stability index (0: not run)
+  /// The candidate whose hand fit and contacts this one mirrors (its finger-swapped twin: the
+  /// closing direction reversed), 0 when computed for itself.
+  int twin_of = 0;
   CandidateStatus status = CandidateStatus::kOther;
   std::string reason;              // "" when valid
 };

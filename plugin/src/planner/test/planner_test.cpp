@@ -59,7 +59,11 @@ TEST(Planner, SnowmanNeckConstrictionOutranksConvexGrasps) {
   EXPECT_TRUE(cons->handfit_converged);
   EXPECT_TRUE(cons->reachable);
   // The neck of the union is at z = r1 + zn.
-  EXPECT_NEAR(cons->X_OG.translation().z(), 0.04 + (0.06 * 0.06 + 0.04 * 0.04 - 0.03 * 0.03) / 0.12, 3e-3);
+  const double neck_z = 0.04 + (0.06 * 0.06 + 0.04 * 0.04 - 0.03 * 0.03) / 0.12;
+  EXPECT_NEAR(cons->X_OG_initial.translation().z(), neck_z, 3e-3);
+  // The hand fit balances the two ridges (body and head flare differently): the pads still
+  // straddle the neck.
+  EXPECT_NEAR(cons->X_OG.translation().z(), neck_z, 0.5 * req.settings.gripper.pad.width_m);
   for (const PadResult& p : cons->pads) {
     EXPECT_GT(p.area, 0);
     EXPECT_GT(p.e_n, 0);

@@ -87,6 +87,35 @@ def main():
                          f"(pad area {bx['pads'][0]['area_m2'] * 1e4:.2f} cm2, e_n {bx['pads'][0]['e_n_m'] * 1e3:.2f} mm) "
                          f"vs constriction {bc['surface']} index {bc['stability_index_m'] * 1e3:.2f} mm "
                          f"(pad area {bc['pads'][0]['area_m2'] * 1e4:.2f} cm2, e_n {bc['pads'][0]['e_n_m'] * 1e3:.2f} mm).")
+    lines += [
+        "",
+        "## Reading the numbers",
+        "",
+        "- The stability index Q is, for these two-pad grasps, set by the torsion about the grasp",
+        "  axis: Q is close to mu (e_n0 + e_n1) (the weakest wrench is a twist), so ranking by Q is",
+        "  ranking by the pads' eccentricities e_n.",
+        "- A convex grasp on a large, gently curved body (the PET bottles' shoulders, the squeeze",
+        "  bottle) pressed 2 mm fills the whole 20 x 30 mm pad (6.00 cm2). Its e_n is then nearly",
+        "  the pad's own, about 9 mm (a uniformly pressed 20 x 30 mm rectangle has 9.7 mm; the",
+        "  domed pressure of a convex body, highest at the centre, gives 9.0), which no contact on",
+        "  that pad can much exceed. A constriction grasp",
+        "  concentrates the pressure at the pad's ends (CC2: two ridges on the flanks of the neck) and",
+        "  reaches 9.6-11.3 mm, but with a small area; on a shallow waist (squeeze bottle, CC1) it does",
+        "  not reach the full-pad value. So with this pad the claim holds where the convex",
+        "  alternatives are small or strongly curved (cat, duck, salt shaker, tokkuri), and narrowly",
+        "  (by 0.5 %) or not at all on the bottles. The paper's convex contacts were 2.5-5.8 cm2",
+        "  (Fig. 10), i.e. clipped less by its pad, where the same physics favours the constriction.",
+        "- The tokkuri's constriction grasp is a hyperboloid grasp at its neck: its smooth 50 mm",
+        "  neck is one one-sheet hyperboloid at every level, never two surfaces (docs/method.md,",
+        "  section 5). The duck's two-surface candidates (head and body, 32 generated) are all",
+        "  excluded: by the table or the fingers on the tilted neck, or because the pads cannot",
+        "  seat on its asymmetric flanks (hand fit); its best constriction grasp is the hyperboloid",
+        "  that covers its neck at the finer levels.",
+        "- The bowl has no constriction; it is grasped across its rim-side ellipsoid (132 mm, which",
+        "  sets the gripper's 150 mm stroke).",
+        "",
+        "![best convex and constriction grasps](images/grasps.png)",
+    ]
     Path(a.out).write_text("\n".join(lines) + "\n")
     print(f"plan_table: wrote {a.out}")
 

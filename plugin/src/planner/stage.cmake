@@ -13,3 +13,5 @@ add_test(NAME plan_models
 set_tests_properties(plan_models PROPERTIES
   ENVIRONMENT "PYTHONDONTWRITEBYTECODE=1;QG_SOURCE_DIR=${PROJECT_SOURCE_DIR};QG_PLAN=$<TARGET_FILE:quadgrasp_plan>"
   TIMEOUT 600)
+# The tools sit together in build/plugin/tools/.
+set_target_properties(quadgrasp_plan PROPERTIES RUNTIME_OUTPUT_DIRECTORY ${PROJECT_BINARY_DIR}/plugin/tools)

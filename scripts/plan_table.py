@@ -35,7 +35,7 @@ def main():
         sys.exit(f"plan_table: quadgrasp_plan failed: {out.stderr}")
     doc = json.loads(out.stdout)
     manifest = {m["name"]: m for m in json.loads((ROOT / "models/objects/manifest.json").read_text())}
-    rows, counts, verdicts = [], [], []
+    rows, counts, verdicts, no_cons = [], [], [], []
     for o in doc:
         name = o["name"]
         has = bool(manifest[name]["constrictions"])
@@ -47,6 +47,8 @@ def main():
                 verdicts.append((name, verdict == "yes", bx, bc))
         elif bc and not bx:
             verdict = "yes (no valid convex)"
+        if has and not bc:
+            no_cons.append(name)
         rows.append([name, "yes" if has else "no", *describe(bx), *describe(bc), verdict])
         g, v = o["generated"], o["valid"]
         counts.append([name, *(f"{g[t]}/{v[t]}" for t in ("ellipsoid", "cylinder", "hyperboloid", "constriction")),
@@ -76,8 +78,9 @@ def main():
     held = [n for n, ok, _, _ in verdicts if ok]
     not_held = [(n, bx, bc) for n, ok, bx, bc in verdicts if not ok]
     lines += ["", "## The paper's claim", ""]
-    lines.append(f"On the objects with a constriction, the best constriction grasp outranks the best convex "
-                 f"one on {len(held)} of {len(verdicts)}: {', '.join(held) or 'none'}.")
+    lines.append(f"On the {len(verdicts)} objects with a constriction and a valid grasp of both kinds, the best "
+                 f"constriction grasp outranks the best convex one on {len(held)}: {', '.join(held) or 'none'}"
+                 + (f"; {', '.join(no_cons)} (constriction in the model) got no valid constriction grasp." if no_cons else "."))
     if not_held:
         lines.append("")
         lines.append("Where it does not, with the numbers:")
@@ -91,30 +94,34 @@ def main():
         "",
         "## Reading the numbers",
         "",
-        "- The stability index Q is, for these two-pad grasps, set by the torsion about the grasp",
-        "  axis: Q is close to mu (e_n0 + e_n1) (the weakest wrench is a twist), so ranking by Q is",
-        "  ranking by the pads' eccentricities e_n.",
-        "- A convex grasp on a large, gently curved body (the PET bottles' shoulders, the squeeze",
-        "  bottle) pressed 2 mm fills the whole 20 x 30 mm pad (6.00 cm2). Its e_n is then nearly",
-        "  the pad's own, about 9 mm (a uniformly pressed 20 x 30 mm rectangle has 9.7 mm; the",
-        "  domed pressure of a convex body, highest at the centre, gives 9.0), which no contact on",
-        "  that pad can much exceed. A constriction grasp",
-        "  concentrates the pressure at the pad's ends (CC2: two ridges on the flanks of the neck) and",
-        "  reaches 9.6-11.3 mm, but with a small area; on a shallow waist (squeeze bottle, CC1) it does",
-        "  not reach the full-pad value. So with this pad the claim holds where the convex",
-        "  alternatives are small or strongly curved (cat, duck, salt shaker, tokkuri), and narrowly",
-        "  (by 0.5 %) or not at all on the bottles. The paper's convex contacts were 2.5-5.8 cm2",
-        "  (Fig. 10), i.e. clipped less by its pad, where the same physics favours the constriction.",
+        "- The stability index Q (docs/method.md, section 7) is the radius of the largest ball in",
+        "  the grasp wrench space with torques about the centre of mass. For a grasp near the centre",
+        "  of mass the weakest wrench is the twist about the grasp axis and Q is close to",
+        "  mu (e_n0 + e_n1); for a grasp far from it (a neck at the top of a bottle) the tangential",
+        "  forces' moments about the centre of mass couple in and Q falls below mu sum(e_n). The",
+        "  tokkuri's neck grasp has the higher e_n (7.28 mm vs 7.01) but the lower Q for that reason.",
+        "- Constriction grasps where the neck is narrow against the 20 mm pad width press on the",
+        "  two flanks (CC2) and reach e_n 8.5-9.7 mm (duck, salt shaker); a shallow waist (PET",
+        "  bottle 2, squeeze bottle) gives one region (CC1) and e_n 7.4-7.6 mm, about what a convex",
+        "  body's near-full-pad contact gives (7-8.3 mm, up to 6 cm2): the pad's size caps e_n, so on",
+        "  the bottles the two kinds are close and the ranking goes either way.",
+        "- PET bottle 1's constriction is the short neck under the cap ring (the manifest notes it",
+        "  is too short for a finger): small contacts, lower e_n.",
+        "- Objects with a constriction but no valid constriction grasp: " + (", ".join(n for n in no_cons) or "none") + ".",
+        "  The cat's neck hyperboloids are excluded: the pads or fingers hit its head after the hand",
+        "  fit, its clusters do not reach both contact points, or the pads cannot seat.",
         "- The tokkuri's constriction grasp is a hyperboloid grasp at its neck: its smooth 50 mm",
         "  neck is one one-sheet hyperboloid at every level, never two surfaces (docs/method.md,",
-        "  section 5). The duck's two-surface candidates (head and body, 32 generated) are all",
-        "  excluded: by the table or the fingers on the tilted neck, or because the pads cannot",
-        "  seat on its asymmetric flanks (hand fit); its best constriction grasp is the hyperboloid",
-        "  that covers its neck at the finer levels.",
-        "- The bowl has no constriction; it is grasped across its rim-side ellipsoid (132 mm, which",
-        "  sets the gripper's 150 mm stroke).",
+        "  section 5). The duck's two-surface candidates (head and body) are all excluded (the table",
+        "  or the fingers on the tilted neck, or the pads cannot seat on its asymmetric flanks); its",
+        "  best constriction grasp is the hyperboloid that covers its neck at the finer levels.",
+        "- The bowl has no constriction; it is grasped across its rim (132 mm, which sets the",
+        "  gripper's 150 mm stroke).",
         "",
         "![best convex and constriction grasps](images/grasps.png)",
+        "",
+        "(`scripts/render_grasps.py out/plan/plan.json --out DIR` draws these; pad 0 red, pad 1",
+        "blue, pressure centres yellow.)",
     ]
     Path(a.out).write_text("\n".join(lines) + "\n")
     print(f"plan_table: wrote {a.out}")

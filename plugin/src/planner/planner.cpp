@@ -186,6 +186,75 @@ double normal_curvature(const Quadric& q, const Eigen::Vector3d& p, const Eigen:
   return 2.0 * t.dot(q.A * t) / den;
 }
 
+// A fitted quadric restricted to its bounded surface: the cluster's extent along the canonical
+// axes, grown by `tol`, and (for one side of a constriction) one side of the cutting plane.
+struct BoundedQuadric {
+  const Quadric* q = nullptr;
+  Eigen::Vector3d center = Eigen::Vector3d::Zero();
+  Eigen::Matrix3d axes = Eigen::Matrix3d::Identity();
+  Eigen::Vector3d lo = Eigen::Vector3d::Zero(), hi = Eigen::Vector3d::Zero();
+  bool has_plane = false;
+  Eigen::Vector3d plane_p = Eigen::Vector3d::Zero(), plane_n = Eigen::Vector3d::Zero();  // keep n.(x-p) <= 0
+  bool contains(const Eigen::Vector3d& x) const {
+    const Eigen::Vector3d c = axes.transpose() * (x - center);
+    if ((c - lo).minCoeff() < 0 || (hi - c).minCoeff() < 0) return false;
+    return !has_plane || plane_n.dot(x - plane_p) <= 0;
+  }
+};
+
+BoundedQuadric bounded(const BoundedSurface& s, const Quadric& q, double tol) {
+  BoundedQuadric b;
+  b.q = &q;
+  b.center = s.form.center;
+  b.axes = s.form.axes;
+  b.lo = s.lo - Eigen::Vector3d::Constant(tol);
+  b.hi = s.hi + Eigen::Vector3d::Constant(tol);
+  return b;
+}
+
+// Nearest t >= 0 where the ray o + t n meets one of the surfaces on its bounded part; NaN if none.
+double ray_hit(const BoundedQuadric* const* qs, int nq, const Eigen::Vector3d& o, const Eigen::Vector3d& n) {
+  double best = NAN;
+  for (int k = 0; k < nq; ++k) {
+    const Quadric& q = *qs[k]->q;
+    const double a = n.dot(q.A * n), b = 2.0 * n.dot(q.A * o) + q.b.dot(n), c = q.value(o);
+    double t[2];
+    int nt = 0;
+    const double scale = std::abs(b) + std::abs(a) * 1e-3 + 1e-300;
+    if (std::abs(a) < 1e-12 * scale) {
+      if (std::abs(b) > 0) t[nt++] = -c / b;
+    } else {
+      const double disc = b * b - 4 * a * c;
+      if (disc < 0) continue;
+      const double sq = std::sqrt(disc);
+      const double qq = -0.5 * (b + (b >= 0 ? sq : -sq));
+      t[nt++] = qq / a;
+      if (qq != 0) t[nt++] = c / qq;
+    }
+    for (int i = 0; i < nt; ++i) {
+      if (!(t[i] >= 0) || (best == best && t[i] >= best)) continue;
+      if (qs[k]->contains(o + t[i] * n)) best = t[i];
+    }
+  }
+  return best;
+}
+
+// The pad pressed on bounded quadric surface(s): gaps by ray casting, integrated by the contact
+// stage (contact_from_gaps). Rays start options.backoff behind the pad plane.
+PadContact press_bounded(const BoundedQuadric* const* qs, int nq, const PadFrame& f, const PadSpec& pad,
+                         const ContactOptions& co) {
+  const int n = co.grid;
+  std::vector<double> gaps(static_cast<std::size_t>(n + 1) * (n + 1));
+  const Eigen::Vector3d o0 = f.origin - co.backoff * f.n;
+  for (int j = 0; j <= n; ++j)
+    for (int i = 0; i <= n; ++i) {
+      const double x = -0.5 * pad.width + i * pad.width / n, y = -0.5 * pad.length + j * pad.length / n;
+      const double t = ray_hit(qs, nq, o0 + x * f.u + y * f.v, f.n);
+      gaps[static_cast<std::size_t>(j) * (n + 1) + i] = t == t ? t - co.backoff : NAN;
+    }
+  return contact_from_gaps(gaps, f, pad, co);
+}
+
 struct Work {
   Candidate cand;
   double level;
@@ -409,8 +478,24 @@ PlanResult Planner::plan(const PlanRequest& request) {
       cons.plane_point = bd.ccp_point;
       cons.plane_normal = bd.ccp_normal;
     }
+    // The pads press on the target's bounded surface(s) only (the fitted quadric beyond the
+    // cluster, e.g. a hyperboloid's far flare, is not the object), grown by 2 mm.
+    const double bound_tol = 0.002;
+    BoundedQuadric bq[2];
+    const BoundedQuadric* bqp[2] = {&bq[0], &bq[1]};
+    if (two) {
+      const Boundary& bd = ss.boundaries[c.boundary];
+      bq[0] = bounded(ss.surfaces[bd.cluster_a], cons.first, bound_tol);
+      bq[1] = bounded(ss.surfaces[bd.cluster_b], cons.second, bound_tol);
+      bq[0].has_plane = bq[1].has_plane = true;
+      bq[0].plane_p = bq[1].plane_p = cons.plane_point;
+      bq[0].plane_n = cons.plane_normal;
+      bq[1].plane_n = -cons.plane_normal;
+    } else {
+      bq[0] = bounded(ss.surfaces[c.clusters[0]], q1, bound_tol);
+    }
     auto press_with = [&](const PadFrame& f, const ContactOptions& co) {
-      return two ? contact_from_constriction(cons, f, pad, co) : contact_from_quadric(q1, f, pad, co);
+      return press_bounded(bqp, two ? 2 : 1, f, pad, co);
     };
     ContactOptions fit_opts;
     fit_opts.depth = S.pad_depth;
@@ -426,8 +511,9 @@ PlanResult Planner::plan(const PlanRequest& request) {
     CollisionRequest creq;
     creq.check_pads = false;          // pads press into the target by design
     creq.compute_clearance = true;
+    const std::vector<int> none;      // the rigid parts may touch nothing, the target included
     hobj.clearance = [&](const Eigen::Isometry3d& X, double opening) {
-      const CollisionResult r = obj->scene->check(G, X, opening, target, creq);
+      const CollisionResult r = obj->scene->check(G, X, opening, none, creq);
       double cl = r.clearance_m;
       if (S.support_plane) cl = std::min(cl, plane_clearance(G, X, opening, plane_p, plane_n));
       return cl;
@@ -466,15 +552,30 @@ PlanResult Planner::plan(const PlanRequest& request) {
       }
     }
 
-    // Collision at the approach opening (Fig. 3): the whole gripper against the object except
-    // the target patch, and the approach path against all of it.
+    // The gripper against the object (Fig. 3): the rigid parts (palm, fingers) against all of
+    // it, the pads against everything but the target patch (their contact faces set back by
+    // `allowance`); with `approach`, along the approach path too.
+    auto gripper_hits = [&](const Eigen::Isometry3d& X, double opening, double allowance, bool approach) {
+      CollisionRequest rigid;
+      rigid.check_pads = false;
+      rigid.check_approach = approach;
+      CollisionResult r = obj->scene->check(G, X, opening, none, rigid);
+      CollisionRequest pads;
+      pads.check_palm = pads.check_fingers = false;
+      pads.pad_allowance_m = allowance;
+      pads.check_approach = approach;
+      const CollisionResult rp = obj->scene->check(G, X, opening, target, pads);
+      if (!r.collides && rp.collides) r.part = rp.part;
+      r.flags |= rp.flags;
+      r.collides = r.collides || rp.collides;
+      r.object_triangles_hit += rp.object_triangles_hit;
+      return r;
+    };
+
+    // Collision at the approach opening, and along the approach path.
     t0 = Clock::now();
     {
-      CollisionRequest r0;
-      r0.check_pads = true;
-      r0.compute_clearance = false;
-      r0.check_approach = true;
-      const CollisionResult cr = obj->scene->check(G, pc.X_OG, pc.opening, target, r0);
+      const CollisionResult cr = gripper_hits(pc.X_OG, pc.opening, 0.0, true);
       ms_collision += since(t0);
       if (cr.collides) {
         pc.collision_flags |= cr.flags;
@@ -612,18 +713,51 @@ PlanResult Planner::plan(const PlanRequest& request) {
     // Final collision check at the fitted pose and the contact width (pads pressing the target).
     t0 = Clock::now();
     {
-      CollisionRequest r1;
-      r1.check_pads = true;
-      r1.pad_allowance_m = S.pad_depth + 1e-4;
-      r1.compute_clearance = false;
-      r1.check_approach = true;
-      const CollisionResult cr = obj->scene->check(G, pc.X_OG, pc.opening, target, r1);
-      double cl = S.support_plane ? plane_clearance(G, pc.X_OG, pc.opening, plane_p, plane_n) : INFINITY;
+      // Pressed: the pads pad_depth past first touch (into the target by design, into nothing
+      // else by more than that); then the way in at the approach opening.
+      const double pressed = std::max(G.stroke.min_opening_m, pc.contact_width - 2 * S.pad_depth);
+      CollisionResult cr = gripper_hits(pc.X_OG, pressed, S.pad_depth + 1e-4, false);
+      if (!cr.collides) cr = gripper_hits(pc.X_OG, pc.opening, 0.0, true);
+      double cl = S.support_plane ? std::min(plane_clearance(G, pc.X_OG, pressed, plane_p, plane_n),
+                                             plane_clearance(G, pc.X_OG, pc.opening, plane_p, plane_n))
+                                  : INFINITY;
       ms_collision += since(t0);
       if (cr.collides || cl < 0) {
         pc.collision_flags |= cr.flags | (cl < 0 ? 2 : 0);
-        exclude(CandidateStatus::kCollision, "after the hand fit: " + (cr.collides ? "the " + cr.part + " hits the object"
-                                                                                     : std::string("the gripper touches the support plane")));
+        exclude(CandidateStatus::kCollision,
+                "after the hand fit: " + (cr.collides ? "the " + cr.part + " hits the object" +
+                                                            ((cr.flags & 4) && !(cr.flags & 1) ? " on the approach path" : "")
+                                                      : std::string("the gripper touches the support plane")));
+        continue;
+      }
+    }
+
+    // The surface model against the mesh under the pads: where the fitted quadric is more than
+    // the pad depth off the mesh (a fit error, or another part of the object under the pad), the
+    // pads would not press as planned.
+    if (S.stress_method != StressMethod::kNumericMesh) {
+      t0 = Clock::now();
+      ContactOptions mo = fit_opts;
+      mo.grid = S.handfit_grid;
+      double worst = 0;
+      int worst_pad = 0;
+      for (int i = 0; i < 2; ++i) {
+        const PadFrame f = pad_frame(pc.X_OG, pc.opening, i);
+        const PadContact m = contact_from_mesh(mesh, f, pad, mo);
+        const double gq = 0.5 * (pc.opening - pc.contact_width);  // the model's first-touch gap
+        const double d = m.status == ContactStatus::kOk ? std::abs(m.gap_min - gq) : INFINITY;
+        if (d > worst) {
+          worst = d;
+          worst_pad = i;
+        }
+      }
+      pc.mesh_gap_error = worst;
+      ms_contact += since(t0);
+      if (worst > S.pad_depth) {
+        exclude(CandidateStatus::kOther,
+                std::isfinite(worst) ? "under pad " + std::to_string(worst_pad) + " the mesh is " + num(worst * 1e3, 3) +
+                                           " mm from the fitted surface's first touch (more than the pad depth)"
+                                     : "pad " + std::to_string(worst_pad) + " does not touch the mesh");
         continue;
       }
     }

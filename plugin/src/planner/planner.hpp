@@ -117,7 +117,10 @@ struct PlanCandidate {
   double stability_index = 0.0;    // Q, m (docs/method.md)
   double mu_sum_e_n = 0.0;         // m
   double score = 0.0;              // ranking key (= stability_index)
-  double clearance = 0.0;          // m, palm/fingers to object outside the target and to the table
+  double clearance = 0.0;          // m, palm/fingers to the object and to the table
+  /// Largest difference between the mesh's and the fitted surface's first-touch gap under a pad
+  /// at the fitted pose, m (over the pad depth: excluded).
+  double mesh_gap_error = 0.0;
   int collision_flags = 0;         // 1 object, 2 support, 4 approach
   bool reachable = false;
   bool reach_checked = false;

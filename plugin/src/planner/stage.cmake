@@ -15,3 +15,10 @@ set_tests_properties(plan_models PROPERTIES
   TIMEOUT 600)
 # The tools sit together in build/plugin/tools/.
 set_target_properties(quadgrasp_plan PROPERTIES RUNTIME_OUTPUT_DIRECTORY ${PROJECT_BINARY_DIR}/plugin/tools)
+
+# Pictures of the best convex and best constriction grasps (scripts/render_grasps.py).
+add_test(NAME render_grasps
+  COMMAND ${QG_PYTHON} -m pytest -q -p no:cacheprovider "${PROJECT_SOURCE_DIR}/tests/python/test_render_grasps.py")
+set_tests_properties(render_grasps PROPERTIES
+  ENVIRONMENT "PYTHONDONTWRITEBYTECODE=1;MPLBACKEND=Agg;QG_SOURCE_DIR=${PROJECT_SOURCE_DIR};QG_PLAN=$<TARGET_FILE:quadgrasp_plan>"
+  TIMEOUT 300)

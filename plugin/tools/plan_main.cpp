@@ -33,7 +33,10 @@ const char* kUsage =
     "  for each mesh standing at the PA10's default placement. Without MESH: every bundled\n"
     "  object (models/objects/*.ply).\n"
     "options:\n"
-    "  --scale S         scale applied to the mesh coordinates (default 1: metres)\n"
+    "  --scale S|auto    scale applied to the mesh coordinates (default 1: metres; auto = the\n"
+    "                    units check's suggestion, e.g. 0.01 for centimetres)\n"
+    "  --up x|y|z        the mesh's up axis (default z); the mesh is turned so that it points\n"
+    "                    up, and stood on the table (its lowest point at the table top)\n"
     "  --level MM        clustering error level in millimetres; repeatable (default 0.5 1 2 5)\n"
     "  --mu MU           friction coefficient (default 0.5)\n"
     "  --depth MM        pad depth past first touch in millimetres (default 2)\n"
@@ -133,6 +136,8 @@ int main(int argc, char** argv) {
   std::vector<std::string> inputs;
   std::string json_path, models_dir, gripper_path;
   double scale = 1.0;
+  bool scale_auto = false;
+  char up = 'z';
   bool quiet = false;
   PlannerSettings settings;
   std::vector<double> levels;
@@ -147,8 +152,17 @@ int main(int argc, char** argv) {
       std::cout << kUsage;
       return 0;
     } else if (a == "--scale") {
-      scale = parse_number(a, value(a));
-      if (!(scale > 0)) usage_error("--scale must be positive, got " + std::to_string(scale));
+      const std::string v = value(a);
+      if (v == "auto") {
+        scale_auto = true;
+      } else {
+        scale = parse_number(a, v);
+        if (!(scale > 0)) usage_error("--scale must be positive or 'auto', got '" + v + "'");
+      }
+    } else if (a == "--up") {
+      const std::string v = value(a);
+      if (v != "x" && v != "y" && v != "z") usage_error("--up must be x, y or z, got '" + v + "'");
+      up = v[0];
     } else if (a == "--level") {
       const double mm = parse_number(a, value(a));
       if (!(mm > 0)) usage_error("--level must be positive (millimetres), got " + std::to_string(mm));
@@ -209,7 +223,23 @@ int main(int argc, char** argv) {
     try {
       MeshLoadOptions lo;
       lo.scale = scale;
-      const Mesh mesh = load_mesh(path, lo);
+      Mesh loaded = load_mesh(path, lo);
+      if (scale_auto && loaded.report.suggested_scale != 1.0) {
+        lo.scale = scale * loaded.report.suggested_scale;
+        loaded = load_mesh(path, lo);
+      }
+      // Turn the up axis to z and stand the mesh on z = 0 (the table top at the placement).
+      std::vector<Eigen::Vector3d> v = loaded.vertices;
+      double zmin = INFINITY;
+      for (auto& p : v) {
+        if (up == 'y') p = Eigen::Vector3d(p.x(), -p.z(), p.y());
+        else if (up == 'x') p = Eigen::Vector3d(-p.z(), p.y(), p.x());
+        zmin = std::min(zmin, p.z());
+      }
+      for (auto& p : v) p.z() -= zmin;
+      MeshLoadOptions keep;  // already scaled
+      keep.max_triangles = lo.max_triangles;
+      const Mesh mesh = build_mesh(std::move(v), loaded.triangles, path, keep);
       PlanRequest req;
       req.mesh = &mesh;
       req.settings = settings;

@@ -116,3 +116,21 @@ def test_bad_command_lines():
     assert r.returncode == 2 and "/nonexistent/gripper.json" in r.stderr
     r = run_plan("/nonexistent/mesh.ply")
     assert r.returncode == 1 and "/nonexistent/mesh.ply" in r.stderr
+
+
+def test_real_meshes_in_centimetres_y_up():
+    """The third-party meshes (models/real: cm, Y-up, open, multi-shell) stood on the table."""
+    real = sorted((ROOT / "models" / "real").glob("*.obj"))
+    assert len(real) >= 6
+    out = run_plan("--json", "-", "-q", "--scale", "auto", "--up", "y", *map(str, real))
+    assert out.returncode == 0, out.stderr
+    for o in json.loads(out.stdout):
+        assert "error" not in o, (o["name"], o.get("error"))
+        assert valid(o), f"{o['name']}: {o['message']}"
+        for c in valid(o):  # standing on the table, not lying in it
+            assert c["position_m"][2] > 0
+
+
+def test_bad_up_axis():
+    r = run_plan("--up", "w")
+    assert r.returncode == 2 and "--up must be x, y or z, got 'w'" in r.stderr

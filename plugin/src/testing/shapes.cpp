@@ -144,4 +144,25 @@ Eigen::Isometry3d random_pose(std::mt19937_64& rng, double max_offset) {
   return X;
 }
 
+std::pair<double, double> snowman_neck(double r1, double r2, double d) {
+  const double zn = (d * d + r1 * r1 - r2 * r2) / (2 * d);
+  return {zn, std::sqrt(r1 * r1 - zn * zn)};
+}
+
+Soup snowman(double r1, double r2, double d, int rings, double base_z) {
+  const double zn = snowman_neck(r1, r2, d).first;
+  const double phin1 = std::acos(-zn / r1);        // polar angle of the neck from the bottom pole
+  const double phin2 = std::acos((zn - d) / r2);   // from the top pole of the upper sphere
+  std::vector<std::pair<double, double>> prof;
+  for (int i = 0; i <= rings; ++i) {
+    const double phi = phin1 * i / rings;
+    prof.emplace_back(i == 0 ? 0.0 : r1 * std::sin(phi), base_z - r1 * std::cos(phi));
+  }
+  for (int i = rings - 1; i >= 0; --i) {
+    const double phi = phin2 * i / rings;
+    prof.emplace_back(i == 0 ? 0.0 : r2 * std::sin(phi), base_z + d + r2 * std::cos(phi));
+  }
+  return revolution(prof, 2 * rings);
+}
+
 }  // namespace quadgrasp::testing

@@ -34,6 +34,13 @@ Soup sphere(double radius, int triangles);
 /// body radius 0.035 m, shoulder, neck 0.014 m, height 0.22 m.
 Soup flat_bottle(int triangles);
 
+/// Two overlapping spheres as one closed surface of revolution about z (a snowman): the lower
+/// of radius r1 centred at z = base_z, the upper of radius r2 centred d above it; `rings`
+/// profile segments per sphere, 2 * rings around. The neck (where they meet) is at
+/// base_z + snowman_neck(r1, r2, d).first with radius .second.
+Soup snowman(double r1, double r2, double d, int rings, double base_z = 0.0);
+std::pair<double, double> snowman_neck(double r1, double r2, double d);
+
 Eigen::Isometry3d random_pose(std::mt19937_64& rng, double max_offset = 0.1);
 double uniform(std::mt19937_64& rng, double lo, double hi);
 

@@ -176,20 +176,8 @@ TEST(Candidates, WaistedBottleGets8HyperboloidGraspsAtTheWaist) {
 }
 
 TEST(Candidates, SnowmanNeckGets16ConstrictionGrasps) {
-  const double r1 = 0.05, r2 = 0.035, d = 0.075;
-  const double zn = (d * d + r1 * r1 - r2 * r2) / (2 * d), rn = std::sqrt(r1 * r1 - zn * zn);
-  const int rings = 24;
-  const double phin1 = std::acos(-zn / r1), phin2 = std::acos((zn - d) / r2);
-  std::vector<std::pair<double, double>> prof;
-  for (int i = 0; i <= rings; ++i) {
-    const double phi = phin1 * i / rings;
-    prof.emplace_back(i == 0 ? 0.0 : r1 * std::sin(phi), -r1 * std::cos(phi));
-  }
-  for (int i = rings - 1; i >= 0; --i) {
-    const double phi = phin2 * i / rings;
-    prof.emplace_back(i == 0 ? 0.0 : r2 * std::sin(phi), d + r2 * std::cos(phi));
-  }
-  Planned p = plan(to_mesh(testing::revolution(prof, 2 * rings), "snowman"));
+  const auto [zn, rn] = testing::snowman_neck(0.05, 0.035, 0.075);
+  Planned p = plan(to_mesh(testing::snowman(0.05, 0.035, 0.075, 24), "snowman"));
   expect_frames_valid(p.cands);
   ASSERT_EQ(count(p.cands, GraspSurface::kConstriction), 16);
   ASSERT_EQ(count(p.cands, GraspSurface::kEllipsoid), 48);

@@ -23,23 +23,7 @@ Mesh to_mesh(const testing::Soup& s, const std::string& name) {
 
 // Two overlapping spheres as one closed surface of revolution (a snowman), radii 0.05 and
 // 0.035, centres 0.075 apart: the union's profile has a sharp neck where they meet.
-Mesh snowman(int rings) {
-  const double r1 = 0.05, r2 = 0.035, d = 0.075;
-  // Neck height: where the two spheres intersect.
-  const double zn = (d * d + r1 * r1 - r2 * r2) / (2 * d);
-  const double phin1 = std::acos(-zn / r1);  // polar angle (from the bottom pole) of the neck
-  std::vector<std::pair<double, double>> prof;
-  for (int i = 0; i <= rings; ++i) {
-    const double phi = phin1 * i / rings;
-    prof.emplace_back(i == 0 ? 0.0 : r1 * std::sin(phi), -r1 * std::cos(phi));
-  }
-  const double phin2 = std::acos((zn - d) / r2);  // polar angle from the top pole of sphere 2
-  for (int i = rings - 1; i >= 0; --i) {
-    const double phi = phin2 * i / rings;
-    prof.emplace_back(i == 0 ? 0.0 : r2 * std::sin(phi), d + r2 * std::cos(phi));
-  }
-  return to_mesh(testing::revolution(prof, 2 * rings), "snowman");
-}
+Mesh snowman(int rings) { return to_mesh(testing::snowman(0.05, 0.035, 0.075, rings), "snowman"); }
 
 TEST(ClusterTest, SnowmanSplitsAtTheNeckIntoTwoEllipsoids) {
   const Mesh mesh = snowman(24);

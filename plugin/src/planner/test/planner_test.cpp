@@ -16,20 +16,7 @@ namespace {
 
 Mesh snowman() {
   // Two overlapping spheres (radii 0.04 and 0.03, centres 0.06 apart) standing on z = 0.
-  const double r1 = 0.04, r2 = 0.03, d = 0.06;
-  const double zn = (d * d + r1 * r1 - r2 * r2) / (2 * d);
-  const int rings = 24;
-  const double phin1 = std::acos(-zn / r1), phin2 = std::acos((zn - d) / r2);
-  std::vector<std::pair<double, double>> prof;
-  for (int i = 0; i <= rings; ++i) {
-    const double phi = phin1 * i / rings;
-    prof.emplace_back(i == 0 ? 0.0 : r1 * std::sin(phi), r1 - r1 * std::cos(phi));
-  }
-  for (int i = rings - 1; i >= 0; --i) {
-    const double phi = phin2 * i / rings;
-    prof.emplace_back(i == 0 ? 0.0 : r2 * std::sin(phi), r1 + d + r2 * std::cos(phi));
-  }
-  const testing::Soup s = testing::revolution(prof, 2 * rings);
+  const testing::Soup s = testing::snowman(0.04, 0.03, 0.06, 24, 0.04);
   return build_mesh(s.vertices, s.triangles, "snowman");
 }
 

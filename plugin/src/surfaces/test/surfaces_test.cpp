@@ -11,6 +11,7 @@
 #include <gtest/gtest.h>
 
 #include <cmath>
+#include <tuple>
 
 namespace quadgrasp {
 namespace {
@@ -74,22 +75,8 @@ Mesh to_mesh(const testing::Soup& s, const std::string& name) {
 
 // Two overlapping spheres (radii 0.05 and 0.035, centres 0.075 apart) as one closed surface.
 Mesh snowman(int rings, double* neck_z, double* neck_r) {
-  const double r1 = 0.05, r2 = 0.035, d = 0.075;
-  const double zn = (d * d + r1 * r1 - r2 * r2) / (2 * d);
-  *neck_z = zn;
-  *neck_r = std::sqrt(r1 * r1 - zn * zn);
-  const double phin1 = std::acos(-zn / r1);
-  std::vector<std::pair<double, double>> prof;
-  for (int i = 0; i <= rings; ++i) {
-    const double phi = phin1 * i / rings;
-    prof.emplace_back(i == 0 ? 0.0 : r1 * std::sin(phi), -r1 * std::cos(phi));
-  }
-  const double phin2 = std::acos((zn - d) / r2);
-  for (int i = rings - 1; i >= 0; --i) {
-    const double phi = phin2 * i / rings;
-    prof.emplace_back(i == 0 ? 0.0 : r2 * std::sin(phi), d + r2 * std::cos(phi));
-  }
-  return to_mesh(testing::revolution(prof, 2 * rings), "snowman");
+  std::tie(*neck_z, *neck_r) = testing::snowman_neck(0.05, 0.035, 0.075);
+  return to_mesh(testing::snowman(0.05, 0.035, 0.075, rings), "snowman");
 }
 
 // A capsule: cylinder of radius r and length l with hemispherical caps.

@@ -184,6 +184,26 @@ struct Constriction {
 PadContact contact_from_constriction(const Constriction& constriction, const PadFrame& frame,
                                      const PadSpec& pad, const ContactOptions& options = {});
 
+/// A fitted quadric restricted to its bounded surface: points whose coordinates along `axes`
+/// (columns, orthonormal) about `center` lie within [lo, hi], and, with `has_plane`, on the
+/// side plane_normal . (x - plane_point) <= 0. The fitted quadric beyond its cluster (e.g. a
+/// hyperboloid's far flare) is not the object; a ray meeting only that is a miss.
+struct QuadricPatch {
+  Quadric quadric;
+  Eigen::Vector3d center = Eigen::Vector3d::Zero();
+  Eigen::Matrix3d axes = Eigen::Matrix3d::Identity();
+  Eigen::Vector3d lo = Eigen::Vector3d::Constant(-1e300), hi = Eigen::Vector3d::Constant(1e300);
+  bool has_plane = false;
+  Eigen::Vector3d plane_point = Eigen::Vector3d::Zero();
+  Eigen::Vector3d plane_normal = Eigen::Vector3d::UnitZ();  // unit
+  bool contains(const Eigen::Vector3d& x) const;
+};
+/// Pad on one or more bounded patches: the nearest root in front on any patch, counted only
+/// where it lies on that patch. One unbounded patch gives contact_from_quadric's result; two
+/// half-space patches split at a plane give contact_from_constriction's.
+PadContact contact_from_patches(const std::vector<QuadricPatch>& patches, const PadFrame& frame,
+                                const PadSpec& pad, const ContactOptions& options = {});
+
 /// Pad on the mesh itself: Moller-Trumbore along n against the triangles whose extent overlaps
 /// the pad's footprint column, nearest hit in front.
 PadContact contact_from_mesh(const Mesh& mesh, const PadFrame& frame, const PadSpec& pad,

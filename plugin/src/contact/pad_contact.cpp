@@ -440,6 +440,49 @@ PadContact contact_from_constriction(const Constriction& c, const PadFrame& fram
   return integrate_gaps(gaps, frame, pad, options);
 }
 
+bool QuadricPatch::contains(const Eigen::Vector3d& x) const {
+  const Eigen::Vector3d c = axes.transpose() * (x - center);
+  if ((c - lo).minCoeff() < 0.0 || (hi - c).minCoeff() < 0.0) return false;
+  return !has_plane || plane_normal.dot(x - plane_point) <= 0.0;
+}
+
+PadContact contact_from_patches(const std::vector<QuadricPatch>& patches, const PadFrame& frame,
+                                const PadSpec& pad, const ContactOptions& options) {
+  validate_all(frame, pad, options);
+  if (patches.empty()) throw std::invalid_argument("contact_from_patches: no patches");
+  for (const QuadricPatch& p : patches) {
+    validate_quadric("contact_from_patches: quadric", p.quadric);
+    require_finite("QuadricPatch.center", p.center);
+    if (p.has_plane) {
+      require_finite("QuadricPatch.plane_point", p.plane_point);
+      require_unit("QuadricPatch.plane_normal", p.plane_normal);
+    }
+  }
+  const GridGeom G(pad, options.grid);
+  const Eigen::Vector3d o0 = frame.origin - options.backoff * frame.n;
+  std::vector<QuadricOnPad> qs;
+  qs.reserve(patches.size());
+  for (const QuadricPatch& p : patches) qs.emplace_back(p.quadric, o0, frame);
+  thread_local std::vector<double> gaps;
+  gaps.assign(G.nodes(), kNaN);
+  for (int j = 0; j <= G.n; ++j)
+    for (int i = 0; i <= G.n; ++i) {
+      const double x = G.x(i), y = G.y(j);
+      const Eigen::Vector3d o = o0 + x * frame.u + y * frame.v;
+      double best = kNaN;
+      for (std::size_t k = 0; k < qs.size(); ++k) {
+        double t[2];
+        const int nr = qs[k].roots(x, y, t);
+        for (int r = 0; r < nr; ++r) {
+          if (!(t[r] >= 0.0) || t[r] >= best) continue;
+          if (patches[k].contains(o + t[r] * frame.n)) best = t[r];
+        }
+      }
+      gaps[G.id(i, j)] = best - options.backoff;
+    }
+  return integrate_gaps(gaps, frame, pad, options);
+}
+
 PadContact contact_from_mesh(const Mesh& mesh, const PadFrame& frame, const PadSpec& pad,
                              const ContactOptions& options) {
   validate_all(frame, pad, options);

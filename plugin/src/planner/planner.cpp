@@ -186,73 +186,16 @@ double normal_curvature(const Quadric& q, const Eigen::Vector3d& p, const Eigen:
   return 2.0 * t.dot(q.A * t) / den;
 }
 
-// A fitted quadric restricted to its bounded surface: the cluster's extent along the canonical
-// axes, grown by `tol`, and (for one side of a constriction) one side of the cutting plane.
-struct BoundedQuadric {
-  const Quadric* q = nullptr;
-  Eigen::Vector3d center = Eigen::Vector3d::Zero();
-  Eigen::Matrix3d axes = Eigen::Matrix3d::Identity();
-  Eigen::Vector3d lo = Eigen::Vector3d::Zero(), hi = Eigen::Vector3d::Zero();
-  bool has_plane = false;
-  Eigen::Vector3d plane_p = Eigen::Vector3d::Zero(), plane_n = Eigen::Vector3d::Zero();  // keep n.(x-p) <= 0
-  bool contains(const Eigen::Vector3d& x) const {
-    const Eigen::Vector3d c = axes.transpose() * (x - center);
-    if ((c - lo).minCoeff() < 0 || (hi - c).minCoeff() < 0) return false;
-    return !has_plane || plane_n.dot(x - plane_p) <= 0;
-  }
-};
-
-BoundedQuadric bounded(const BoundedSurface& s, const Quadric& q, double tol) {
-  BoundedQuadric b;
-  b.q = &q;
-  b.center = s.form.center;
-  b.axes = s.form.axes;
-  b.lo = s.lo - Eigen::Vector3d::Constant(tol);
-  b.hi = s.hi + Eigen::Vector3d::Constant(tol);
-  return b;
-}
-
-// Nearest t >= 0 where the ray o + t n meets one of the surfaces on its bounded part; NaN if none.
-double ray_hit(const BoundedQuadric* const* qs, int nq, const Eigen::Vector3d& o, const Eigen::Vector3d& n) {
-  double best = NAN;
-  for (int k = 0; k < nq; ++k) {
-    const Quadric& q = *qs[k]->q;
-    const double a = n.dot(q.A * n), b = 2.0 * n.dot(q.A * o) + q.b.dot(n), c = q.value(o);
-    double t[2];
-    int nt = 0;
-    const double scale = std::abs(b) + std::abs(a) * 1e-3 + 1e-300;
-    if (std::abs(a) < 1e-12 * scale) {
-      if (std::abs(b) > 0) t[nt++] = -c / b;
-    } else {
-      const double disc = b * b - 4 * a * c;
-      if (disc < 0) continue;
-      const double sq = std::sqrt(disc);
-      const double qq = -0.5 * (b + (b >= 0 ? sq : -sq));
-      t[nt++] = qq / a;
-      if (qq != 0) t[nt++] = c / qq;
-    }
-    for (int i = 0; i < nt; ++i) {
-      if (!(t[i] >= 0) || (best == best && t[i] >= best)) continue;
-      if (qs[k]->contains(o + t[i] * n)) best = t[i];
-    }
-  }
-  return best;
-}
-
-// The pad pressed on bounded quadric surface(s): gaps by ray casting, integrated by the contact
-// stage (contact_from_gaps). Rays start options.backoff behind the pad plane.
-PadContact press_bounded(const BoundedQuadric* const* qs, int nq, const PadFrame& f, const PadSpec& pad,
-                         const ContactOptions& co) {
-  const int n = co.grid;
-  std::vector<double> gaps(static_cast<std::size_t>(n + 1) * (n + 1));
-  const Eigen::Vector3d o0 = f.origin - co.backoff * f.n;
-  for (int j = 0; j <= n; ++j)
-    for (int i = 0; i <= n; ++i) {
-      const double x = -0.5 * pad.width + i * pad.width / n, y = -0.5 * pad.length + j * pad.length / n;
-      const double t = ray_hit(qs, nq, o0 + x * f.u + y * f.v, f.n);
-      gaps[static_cast<std::size_t>(j) * (n + 1) + i] = t == t ? t - co.backoff : NAN;
-    }
-  return contact_from_gaps(gaps, f, pad, co);
+// The bounded surface of a cluster as a contact patch: its extent along the canonical axes,
+// grown by `tol`.
+QuadricPatch patch_of(const BoundedSurface& s, const Quadric& q, double tol) {
+  QuadricPatch p;
+  p.quadric = q;
+  p.center = s.form.center;
+  p.axes = s.form.axes;
+  p.lo = s.lo - Eigen::Vector3d::Constant(tol);
+  p.hi = s.hi + Eigen::Vector3d::Constant(tol);
+  return p;
 }
 
 struct Work {
@@ -481,21 +424,20 @@ PlanResult Planner::plan(const PlanRequest& request) {
     // The pads press on the target's bounded surface(s) only (the fitted quadric beyond the
     // cluster, e.g. a hyperboloid's far flare, is not the object), grown by 2 mm.
     const double bound_tol = 0.002;
-    BoundedQuadric bq[2];
-    const BoundedQuadric* bqp[2] = {&bq[0], &bq[1]};
+    std::vector<QuadricPatch> patches;
     if (two) {
       const Boundary& bd = ss.boundaries[c.boundary];
-      bq[0] = bounded(ss.surfaces[bd.cluster_a], cons.first, bound_tol);
-      bq[1] = bounded(ss.surfaces[bd.cluster_b], cons.second, bound_tol);
-      bq[0].has_plane = bq[1].has_plane = true;
-      bq[0].plane_p = bq[1].plane_p = cons.plane_point;
-      bq[0].plane_n = cons.plane_normal;
-      bq[1].plane_n = -cons.plane_normal;
+      patches = {patch_of(ss.surfaces[bd.cluster_a], cons.first, bound_tol),
+                 patch_of(ss.surfaces[bd.cluster_b], cons.second, bound_tol)};
+      patches[0].has_plane = patches[1].has_plane = true;
+      patches[0].plane_point = patches[1].plane_point = cons.plane_point;
+      patches[0].plane_normal = cons.plane_normal;
+      patches[1].plane_normal = -cons.plane_normal;
     } else {
-      bq[0] = bounded(ss.surfaces[c.clusters[0]], q1, bound_tol);
+      patches = {patch_of(ss.surfaces[c.clusters[0]], q1, bound_tol)};
     }
     auto press_with = [&](const PadFrame& f, const ContactOptions& co) {
-      return press_bounded(bqp, two ? 2 : 1, f, pad, co);
+      return contact_from_patches(patches, f, pad, co);
     };
     ContactOptions fit_opts;
     fit_opts.depth = S.pad_depth;

@@ -268,6 +268,61 @@ TEST(PadContact, ConstrictionOfTwoSpheresHasTwoRegionsAndMatchesTheMesh) {
   EXPECT_LT(rel(pm.area, pc.area), 1e-3);
 }
 
+TEST(PadContact, PatchesReproduceQuadricAndConstrictionAndHonourTheirBounds) {
+  const double R = 0.03, h = 0.02;
+  const PadSpec pad{0.02, 0.05};
+  ContactOptions o;
+  o.grid = 40;
+  const PadFrame f = pad_side(R + 0.001);
+  // One unbounded patch is contact_from_quadric.
+  QuadricPatch one;
+  one.quadric = sphere_quadric(Vector3d(0, 0, -h), R);
+  const PadContact a = contact_from_patches({one}, f, pad, o), b = contact_from_quadric(one.quadric, f, pad, o);
+  EXPECT_EQ(a.area, b.area);
+  EXPECT_EQ(a.e_n, b.e_n);
+  EXPECT_EQ(a.gap_min, b.gap_min);
+  // Two half-space patches split at z = 0 are contact_from_constriction.
+  Constriction c;
+  c.first = one.quadric;
+  c.second = sphere_quadric(Vector3d(0, 0, h), R);
+  c.plane_normal = Vector3d::UnitZ();
+  QuadricPatch lower = one, upper;
+  upper.quadric = c.second;
+  lower.has_plane = upper.has_plane = true;
+  lower.plane_normal = Vector3d::UnitZ();
+  upper.plane_normal = -Vector3d::UnitZ();
+  const PadContact pc = contact_from_constriction(c, f, pad, o);
+  const PadContact pp = contact_from_patches({lower, upper}, f, pad, o);
+  EXPECT_EQ(pp.regions, 2);
+  EXPECT_EQ(pp.area, pc.area);
+  EXPECT_EQ(pp.e_n, pc.e_n);
+  // A cylinder (axis z, radius R) bounded to the band |z| <= 5 mm: no pressure beyond it (the
+  // pad's length runs along z), though the unbounded cylinder presses the whole pad length.
+  QuadricPatch band;
+  band.quadric.A = Eigen::Vector3d(1, 1, 0).asDiagonal();
+  band.quadric.c = -R * R;
+  const PadContact full = contact_from_patches({band}, f, pad, o);
+  band.lo = Vector3d(-1, -1, -0.005);
+  band.hi = Vector3d(1, 1, 0.005);
+  const PadContact cut = contact_from_patches({band}, f, pad, o);
+  ASSERT_EQ(cut.status, ContactStatus::kOk);
+  EXPECT_LT(cut.area, 0.3 * full.area);
+  EXPECT_GT(cut.misses, 0);
+  for (int j = 0; j <= cut.grid.ny; ++j) {
+    const double z = -0.5 * pad.length + j * pad.length / cut.grid.ny;
+    for (int i = 0; i <= cut.grid.nx; ++i)
+      if (std::abs(z) > 0.005 + 1e-12) {
+        EXPECT_EQ(cut.grid.at(i, j), 0.0) << i << " " << j;
+      }
+  }
+  try {
+    contact_from_patches({}, f, pad, o);
+    ADD_FAILURE() << "no throw";
+  } catch (const std::invalid_argument& e) {
+    EXPECT_NE(std::string(e.what()).find("no patches"), std::string::npos) << e.what();
+  }
+}
+
 TEST(PadContact, NoContactIsAStatusAndMissesAreCounted) {
   const PadSpec pad{0.02, 0.04};
   // A sphere far to the side of the pad's column.

@@ -33,10 +33,11 @@ qg_unit_test(cluster_test src/clustering/test/cluster_test.cpp)
 
 # Stages 4-10 (issue 3): each stage folder owns a stage.cmake that adds its sources to the
 # library (target_sources), its links, and its unit tests.
-foreach(stage surfaces candidates gripper collision contact handfit reach planner)
+foreach(stage surfaces candidates gripper collision contact handfit reach planner render service)
   if(EXISTS ${CMAKE_CURRENT_SOURCE_DIR}/src/${stage}/stage.cmake)
     include(${CMAKE_CURRENT_SOURCE_DIR}/src/${stage}/stage.cmake)
   endif()
 endforeach()
 
 add_subdirectory(tools)
+add_subdirectory(daemon)

@@ -4,6 +4,7 @@
 #pragma once
 
 #include <cstdint>
+#include <cstdio>
 #include <cstdlib>
 #include <exception>
 #include <string>
@@ -85,6 +86,76 @@ int decode(T& msg, const void* buf, int len) noexcept {
 #if defined(__GNUC__) && !defined(__clang__)
 #pragma GCC diagnostic pop
 #endif
+
+// The common prefix of every request (docs/bus.md: utime, request_id, sender, target), read
+// from raw bytes without trusting the rest: a responder that cannot decode a request (wrong
+// fingerprint, truncated, corrupt) can still echo request_id and sender in its error reply.
+struct RequestPrefix {
+  int64_t fingerprint = 0;
+  int64_t utime = 0;
+  std::string request_id, sender, target;
+  int fields = 0;  // how many of request_id, sender, target could be read (0..3)
+};
+
+namespace detail {
+inline bool read_lcm_string(const unsigned char* p, int len, int& pos, std::string& out) {
+  if (pos + 4 > len) return false;
+  const uint32_t n = (uint32_t(p[pos]) << 24) | (uint32_t(p[pos + 1]) << 16) | (uint32_t(p[pos + 2]) << 8) |
+                     uint32_t(p[pos + 3]);
+  pos += 4;
+  // n counts the terminating NUL; strings over 4 KiB are not ids.
+  if (n < 1 || n > 4096 || static_cast<int64_t>(pos) + n > len || p[pos + n - 1] != 0) return false;
+  out.assign(reinterpret_cast<const char*>(p + pos), n - 1);
+  pos += static_cast<int>(n);
+  return true;
+}
+}  // namespace detail
+
+// Fills what it can; returns true when the fingerprint, utime and at least request_id and
+// sender were read.
+inline bool read_request_prefix(const void* buf, int len, RequestPrefix& out) noexcept {
+  try {
+    out = RequestPrefix{};
+    const auto* p = static_cast<const unsigned char*>(buf);
+    if (!p || len < 16) return false;
+    uint64_t fp = 0, ut = 0;
+    for (int i = 0; i < 8; ++i) fp = (fp << 8) | p[i];
+    for (int i = 8; i < 16; ++i) ut = (ut << 8) | p[i];
+    out.fingerprint = static_cast<int64_t>(fp);
+    out.utime = static_cast<int64_t>(ut);
+    int pos = 16;
+    if (!detail::read_lcm_string(p, len, pos, out.request_id)) return false;
+    out.fields = 1;
+    if (!detail::read_lcm_string(p, len, pos, out.sender)) return false;
+    out.fields = 2;
+    if (detail::read_lcm_string(p, len, pos, out.target)) out.fields = 3;
+    return true;
+  } catch (...) {
+    return false;
+  }
+}
+
+// Why `len` bytes do not decode as T: "shorter than ...", "wrong fingerprint ...", "truncated
+// or corrupt ...". For error messages.
+template <class T>
+std::string decode_problem(const void* buf, int len) {
+  const auto* p = static_cast<const unsigned char*>(buf);
+  const std::string name = T::getTypeName();
+  if (!p || len < 8) return "message of " + std::to_string(len < 0 ? 0 : len) + " bytes is shorter than a fingerprint";
+  uint64_t fp = 0;
+  for (int i = 0; i < 8; ++i) fp = (fp << 8) | p[i];
+  if (static_cast<int64_t>(fp) != T::getHash()) {
+    char b[192];
+    std::snprintf(b, sizeof b, "wrong fingerprint 0x%016llx (quadgrasp.%s of this build is 0x%016llx)",
+                  static_cast<unsigned long long>(fp), name.c_str(),
+                  static_cast<unsigned long long>(static_cast<uint64_t>(T::getHash())));
+    return b;
+  }
+  T msg;
+  const int n = decode(msg, buf, len);
+  if (n == -2) return "quadgrasp." + name + " followed by trailing bytes (" + std::to_string(len) + " bytes in all)";
+  return "truncated or corrupt quadgrasp." + name + " (" + std::to_string(len) + " bytes)";
+}
 
 // XOR of the fingerprints of every quadgrasp type, for heartbeat.types_hash. Python's
 // qgbus.types_hash() gives the same value.

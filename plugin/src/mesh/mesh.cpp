@@ -52,8 +52,8 @@ std::string fmt(const Eigen::Vector3d& v) {
 
 void check_triangle_limit(const std::string& source, std::size_t n, std::size_t limit) {
   if (n > limit) {
-    fail(source, "has " + std::to_string(n) + " triangles, more than the limit of " +
-                     std::to_string(limit) + "; raise max_triangles or simplify the mesh");
+    throw MeshTooLargeError(quoted(source) + ": has " + std::to_string(n) + " triangles, more than the limit of " +
+                            std::to_string(limit) + "; raise max_triangles or simplify the mesh");
   }
 }
 

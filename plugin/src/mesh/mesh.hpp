@@ -40,6 +40,12 @@ class MeshError : public std::runtime_error {
   using std::runtime_error::runtime_error;
 };
 
+/// The mesh has more triangles than MeshLoadOptions::max_triangles (a MeshError too).
+class MeshTooLargeError : public MeshError {
+ public:
+  using MeshError::MeshError;
+};
+
 struct MeshLoadOptions {
   /// Uniform scale applied to the coordinates after import and node transforms, by
   /// build_mesh (e.g. 0.01 for centimetres). Must be positive and finite, else MeshError.

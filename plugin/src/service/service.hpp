@@ -1,0 +1,100 @@
+// The planner as a service on bus messages (DESIGN.md sections 2 and 3; docs/bus.md): objects
+// loaded by object_load (inline mesh or a URI inside the configured model roots), plans by
+// plan_request -> grasp_plan (whole-plan cache per mesh hash and settings), snapshots by
+// snapshot_request -> snapshot (PNG). This is what the plugin's C entry point (plugin.h) and
+// the planner daemon serve; a Choreonoid-style host can use it directly too.
+//
+// Every call returns exactly one reply message that echoes request_id and sender and names
+// the responder; a bad request is an error reply (status + readable message), never an
+// exception. Thread-compatible: one call at a time per PlannerService.
+#pragma once
+
+#include "mesh/mesh.hpp"
+#include "planner/planner.hpp"
+
+#include <quadgrasp/grasp_plan.hpp>
+#include <quadgrasp/object_load.hpp>
+#include <quadgrasp/object_status.hpp>
+#include <quadgrasp/plan_request.hpp>
+#include <quadgrasp/planner_settings.hpp>
+#include <quadgrasp/snapshot.hpp>
+#include <quadgrasp/snapshot_request.hpp>
+
+#include <cstddef>
+#include <cstdint>
+#include <memory>
+#include <stdexcept>
+#include <string>
+#include <vector>
+
+namespace quadgrasp {
+
+/// A bad service configuration (create time). what() names the key.
+class ServiceConfigError : public std::invalid_argument {
+ public:
+  using std::invalid_argument::invalid_argument;
+};
+
+struct ServiceConfig {
+  /// instance id written into every reply's `responder`.
+  std::string instance_id = "planner";
+  /// Folders a mesh URI may resolve into (absolute after canonicalization). Empty: no URI
+  /// is accepted (every uri -> ERROR_FORBIDDEN).
+  std::vector<std::string> model_roots;
+  /// Gripper description; "" = the built-in defaults (models/gripper.json's values).
+  std::string gripper_file;
+  /// Largest mesh accepted (triangles as given), else ERROR_TOO_LARGE.
+  std::size_t max_triangles = 300'000;
+  /// Objects kept (the least recently used is forgotten first, with its plans).
+  std::size_t max_objects = 64;
+  /// Whole plans kept for reuse (same mesh hash and settings).
+  std::size_t plan_cache = 32;
+  /// Largest encoded reply in bytes (status.MAX_MESSAGE_BYTES by default): a bigger plan or
+  /// image is answered ERROR_TOO_LARGE.
+  std::size_t max_reply_bytes = 8'388'608;
+  /// Largest snapshot side, px.
+  int max_image_side = 2048;
+
+  /// Build from JSON text (the plugin's create() argument), e.g.
+  /// {"instance_id": "...", "model_roots": ["/a", "/b"], "max_triangles": 100000}.
+  /// Unknown keys and wrong types are refused (ServiceConfigError naming the key).
+  static ServiceConfig from_json(const std::string& text);
+  void validate() const;
+};
+
+/// Resolve a mesh URI against the model roots: "relative/path.ply" (tried in each root, in
+/// order) or "file:///abs/path". The result must lie inside a root after resolving "..",
+/// symlinks and the like. Throws UriError with a status code (FORBIDDEN, NOT_FOUND, BAD_REQUEST).
+class UriError : public std::runtime_error {
+ public:
+  UriError(int status, const std::string& what) : std::runtime_error(what), status_(status) {}
+  int status() const { return status_; }
+ private:
+  int status_;
+};
+std::string resolve_model_uri(const std::string& uri, const std::vector<std::string>& roots);
+
+/// planner_settings (zero = default) over the defaults -> PlannerSettings, validated.
+/// Throws PlanError naming the field.
+PlannerSettings settings_from_message(const quadgrasp::planner_settings& m, const PlannerSettings& defaults);
+
+class PlannerService {
+ public:
+  explicit PlannerService(ServiceConfig config);
+  ~PlannerService();
+  PlannerService(const PlannerService&) = delete;
+  PlannerService& operator=(const PlannerService&) = delete;
+
+  quadgrasp::object_status load(const quadgrasp::object_load& request);
+  quadgrasp::grasp_plan plan(const quadgrasp::plan_request& request);
+  quadgrasp::snapshot snapshot(const quadgrasp::snapshot_request& request);
+
+  const ServiceConfig& config() const;
+  std::size_t objects_loaded() const;
+
+ private:
+  struct Impl;
+  std::unique_ptr<Impl> impl_;
+};
+
+}  // namespace quadgrasp

@@ -61,3 +61,12 @@ add_test(NAME render_clusters
   COMMAND ${_qg_pytest} "${CMAKE_CURRENT_SOURCE_DIR}/python/test_render_clusters.py")
 set_tests_properties(render_clusters PROPERTIES
   ENVIRONMENT "${_qg_py_env};QG_APPROX=$<TARGET_FILE:quadgrasp_approx>;MPLBACKEND=Agg" TIMEOUT 300)
+
+# The planner daemon on the private bus: load/plan/snapshot through the Python client, a bus
+# log, hostile input, kill -9 and restart, clean shutdown, channel prefixes, plugin versions.
+add_test(NAME planner_bus
+  COMMAND "${PROJECT_SOURCE_DIR}/scripts/privbus" --
+          ${_qg_pytest} "${CMAKE_CURRENT_SOURCE_DIR}/python/test_planner_bus.py")
+set_tests_properties(planner_bus PROPERTIES
+  ENVIRONMENT "PYTHONPATH=${QG_LCMTYPES_PYTHON_DIR}:${PROJECT_SOURCE_DIR}/orchestrator;PYTHONDONTWRITEBYTECODE=1;QG_SOURCE_DIR=${PROJECT_SOURCE_DIR};QG_PLANNER=$<TARGET_FILE:quadgrasp_planner>;QG_FAKE_PLUGIN_V99=$<TARGET_FILE:qg_fake_plugin_v99>;QG_FAKE_PLUGIN_NONE=$<TARGET_FILE:qg_fake_plugin_none>"
+  TIMEOUT 300)

@@ -1,0 +1,381 @@
+"""The planner daemon on the private bus (run through scripts/privbus; CTest planner_bus).
+
+- load -> plan -> snapshot of bundled objects through the Python client, the PNGs decoded;
+- a bus log written by lcm-logger and decoded afterwards;
+- bad and hostile input, each answered with an error reply while the daemon keeps answering;
+- kill -9 during a plan: the client times out (no hang), a restarted daemon serves the same
+  request; SIGTERM/SIGINT stop it cleanly; channel prefixes; plugins of the wrong API version.
+"""
+import math
+import os
+import signal
+import subprocess
+import sys
+import tempfile
+import threading
+import time
+
+import pytest
+
+REPO = os.path.abspath(os.path.join(os.path.dirname(__file__), "..", ".."))
+sys.path.insert(0, os.path.join(REPO, "orchestrator"))
+
+import lcm  # noqa: E402
+import quadgrasp  # noqa: E402
+import qgbus  # noqa: E402
+from qgorch.client import BusError, BusTimeout, PlannerClient, settings  # noqa: E402
+
+MODELS = os.path.join(REPO, "models")
+S = quadgrasp.status
+FAST = dict(error_levels_m=[1e-3])  # one clustering level: quicker plans in tests
+
+
+def require_privbus():
+    if not qgbus.in_private_bus():
+        pytest.fail("these tests use UDP multicast and must run inside scripts/privbus "
+                    "(scripts/privbus .venv/bin/python -m pytest tests/python/test_planner_bus.py)")
+
+
+def planner_exe():
+    p = os.environ.get("QG_PLANNER", "")
+    if not os.access(p, os.X_OK):
+        pytest.fail(f"QG_PLANNER={p!r} is not an executable: build the project (CTest sets it)")
+    return p
+
+
+class Daemon:
+    """A quadgrasp_planner process with its log in a file."""
+
+    def __init__(self, instance_id, *args):
+        self.instance_id = instance_id
+        self.log = tempfile.NamedTemporaryFile("w+", prefix=f"{instance_id}-", suffix=".log", delete=False)
+        self.args = [planner_exe(), "--instance-id", instance_id, "--model-root", MODELS, *args]
+        self.proc = subprocess.Popen(self.args, stdout=self.log, stderr=subprocess.STDOUT)
+
+    def alive(self):
+        return self.proc.poll() is None
+
+    def text(self):
+        with open(self.log.name) as f:
+            return f.read()
+
+    def stop(self, sig=signal.SIGTERM, timeout=10):
+        if self.alive():
+            self.proc.send_signal(sig)
+        try:
+            return self.proc.wait(timeout)
+        except subprocess.TimeoutExpired:
+            self.proc.kill()
+            self.proc.wait()
+            raise AssertionError(f"{self.instance_id} did not stop within {timeout} s after {sig}")
+
+
+@pytest.fixture(scope="module")
+def daemon():
+    require_privbus()
+    d = Daemon("qgtest-planner", "--max-triangles", "20000", "--heartbeat-period", "0.2")
+    yield d
+    rc = d.stop()
+    assert rc == 0, d.text()
+
+
+@pytest.fixture
+def client(daemon):
+    c = PlannerClient(target=daemon.instance_id, resend_s=1.0)
+    c.wait_for_planner(timeout=15, instance_id=daemon.instance_id)
+    yield c
+    c.close()
+
+
+def test_load_plan_three_objects(client):
+    for name in ("pet_bottle_2", "tokkuri", "duck"):
+        st = client.load(name, uri=f"objects/{name}.ply")
+        assert st.status == S.OK and st.num_triangles > 2000 and st.closed, st.message
+        assert st.responder == "qgtest-planner" and st.sender == client.sender
+        plan = client.plan(name, settings(**FAST))
+        assert plan.status == S.OK, plan.message
+        assert plan.object_id == name and plan.mesh_hash == st.mesh_hash
+        assert plan.num_valid > 0 and plan.num_candidates == plan.num_valid
+        ranks = [c.rank for c in plan.candidates]
+        assert ranks == list(range(1, plan.num_valid + 1))
+        scores = [c.score for c in plan.candidates]
+        # by score, descending; scores within 1e-9 m are ties ranked by clearance
+        assert all(a >= b - 1e-9 for a, b in zip(scores, scores[1:])), scores
+        for c in plan.candidates:
+            assert c.status == quadgrasp.grasp_candidate.VALID and c.reason == ""
+            assert abs(math.hypot(*c.quaternion) - 1) < 1e-9
+            assert c.num_contacts == 2 and all(a > 0 for a in c.contact_area_m2)
+            assert c.stability_index > 0 and c.reachable
+        # The same plan again comes from the whole-plan cache, identical.
+        again = client.plan(name, settings(**FAST))
+        assert again.cached and [c.candidate_id for c in again.candidates] == \
+            [c.candidate_id for c in plan.candidates]
+
+
+def test_bus_log_written_and_decoded(daemon, tmp_path):
+    log = tmp_path / "bus.lcmlog"
+    logger = subprocess.Popen(["lcm-logger", "-q", "-f", str(log)],
+                              stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
+    try:
+        time.sleep(0.5)  # let the logger subscribe
+        with PlannerClient(target=daemon.instance_id) as c:
+            c.wait_for_planner(timeout=15, instance_id=daemon.instance_id)
+            c.load("salt", uri="objects/salt_shaker.ply")
+            plan = c.plan("salt", settings(**FAST))
+            rid = plan.request_id
+        time.sleep(0.5)
+    finally:
+        logger.send_signal(signal.SIGINT)
+        logger.wait(10)
+    seen = {}
+    for ev in lcm.EventLog(str(log), "r"):
+        cls = qgbus.CHANNELS.get(ev.channel)
+        if cls is None:
+            continue
+        msg = qgbus.decode(cls, ev.data)  # every logged message decodes strictly
+        seen.setdefault(ev.channel, []).append(msg)
+    assert any(m.request_id == rid for m in seen["QG_PLAN_REQUEST"])
+    replies = [m for m in seen["QG_GRASP_PLAN"] if m.request_id == rid]
+    assert len(replies) == 1 and replies[0].num_valid == plan.num_valid
+    assert any(m.object_id == "salt" for m in seen["QG_OBJECT_STATUS"])
+    assert any(h.instance_id == daemon.instance_id for h in seen["QG_HEARTBEAT"])
+
+
+class Raw:
+    """Publishes raw bytes and collects the replies by request id."""
+
+    def __init__(self):
+        self.lc = lcm.LCM()
+        self.replies = []
+        self.lock = threading.Lock()
+        for base in ("QG_OBJECT_STATUS", "QG_GRASP_PLAN", "QG_SNAPSHOT"):
+            self.lc.subscribe(base, self._handler(qgbus.CHANNELS[base]))
+        self.stop = threading.Event()
+        self.thread = threading.Thread(target=self._loop, daemon=True)
+        self.thread.start()
+
+    def _handler(self, cls):
+        def h(_ch, data):
+            with self.lock:
+                self.replies.append(qgbus.decode(cls, data))
+        return h
+
+    def _loop(self):
+        while not self.stop.is_set():
+            self.lc.handle_timeout(50)
+
+    def send(self, channel, data, request_id, timeout=10.0):
+        self.lc.publish(channel, data)
+        deadline = time.monotonic() + timeout
+        while time.monotonic() < deadline:
+            with self.lock:
+                got = [r for r in self.replies if r.request_id == request_id]
+            if got:
+                time.sleep(0.2)  # a second reply would be a bug: give it the chance to show
+                with self.lock:
+                    return [r for r in self.replies if r.request_id == request_id]
+            time.sleep(0.02)
+        return []
+
+    def close(self):
+        self.stop.set()
+        self.thread.join(2)
+
+
+def plan_bytes(rid, object_id, **fields):
+    r = quadgrasp.plan_request()
+    r.request_id, r.sender, r.target, r.object_id = rid, "raw", "qgtest-planner", object_id
+    r.settings = settings(**fields)
+    return r.encode()
+
+
+def load_bytes(rid, object_id, uri="", mesh=None):
+    r = quadgrasp.object_load()
+    r.request_id, r.sender, r.target, r.object_id, r.uri = rid, "raw", "qgtest-planner", object_id, uri
+    if mesh is not None:
+        r.mesh = mesh
+    r.units = quadgrasp.object_load.UNITS_M
+    return r.encode()
+
+
+def test_hostile_input_gets_error_replies_and_the_daemon_stays_up(daemon, client):
+    client.load("bowl", uri="objects/bowl.ply")
+    raw = Raw()
+    try:
+        def one(channel, data, rid):
+            got = raw.send(channel, data, rid)
+            assert len(got) == 1, f"{rid}: expected exactly one reply, got {len(got)}"
+            assert got[0].sender == "raw" and got[0].responder == "qgtest-planner"
+            return got[0]
+
+        # truncated message
+        full = load_bytes("h-trunc", "bowl2", uri="objects/bowl.ply")
+        r = one("QG_OBJECT_LOAD", full[: len(full) - 7], "h-trunc")
+        assert r.status == S.ERROR_BAD_REQUEST and "truncated" in r.message
+        # wrong fingerprint: a plan_request on the object_load channel
+        r = one("QG_OBJECT_LOAD", plan_bytes("h-fp", "bowl"), "h-fp")
+        assert r.status == S.ERROR_BAD_REQUEST and "wrong fingerprint" in r.message
+        # unknown object id
+        r = one("QG_PLAN_REQUEST", plan_bytes("h-unknown", "no_such_object", **FAST), "h-unknown")
+        assert r.status == S.ERROR_NOT_FOUND and "no_such_object" in r.message
+        # NaN pose
+        r = one("QG_PLAN_REQUEST", plan_bytes("h-nan", "bowl", placement_position_m=[0.7, math.nan, 0.1], **FAST),
+                "h-nan")
+        assert r.status == S.ERROR_BAD_REQUEST and "placement" in r.message
+        # a URI outside the model roots
+        r = one("QG_OBJECT_LOAD", load_bytes("h-uri", "passwd", uri="../../../../etc/passwd"), "h-uri")
+        assert r.status == S.ERROR_FORBIDDEN and "outside the model roots" in r.message
+        r = one("QG_OBJECT_LOAD", load_bytes("h-uri2", "passwd", uri="file:///etc/passwd"), "h-uri2")
+        assert r.status == S.ERROR_FORBIDDEN
+        # a mesh over the size limit (the daemon runs with --max-triangles 20000)
+        import numpy as np
+        from qgorch.client import mesh_data
+        n = 25000
+        tri = np.arange(3 * n).reshape(n, 3)
+        verts = np.random.default_rng(0).normal(size=(3 * n, 3)) * 0.05
+        r = one("QG_OBJECT_LOAD", load_bytes("h-big", "big", mesh=mesh_data(verts, tri)), "h-big")
+        assert r.status == S.ERROR_TOO_LARGE and "20000" in r.message
+        # absurd planner settings
+        for rid, fields in (("h-mu", dict(friction_mu=-1)), ("h-stroke", dict(stroke_m=1e6)),
+                            ("h-depth", dict(pad_depth_m=4.0)), ("h-levels", dict(error_levels_m=[50.0])),
+                            ("h-mask", dict(surface_types=1 << 12))):
+            r = one("QG_PLAN_REQUEST", plan_bytes(rid, "bowl", **fields), rid)
+            assert r.status == S.ERROR_BAD_REQUEST, (rid, r.message)
+        # duplicate request id: the same content is answered again from the stored reply (not
+        # redone, and said so); other content under the same id is ERROR_DUPLICATE
+        first = one("QG_PLAN_REQUEST", plan_bytes("h-dup", "bowl", **FAST), "h-dup")
+        assert first.status == S.OK
+        with raw.lock:
+            raw.replies.clear()
+        again = one("QG_PLAN_REQUEST", plan_bytes("h-dup", "bowl", **FAST), "h-dup")
+        assert again.status == S.OK and again.message.startswith("repeat of an answered request")
+        assert [c.candidate_id for c in again.candidates] == [c.candidate_id for c in first.candidates]
+        with raw.lock:
+            raw.replies.clear()
+        other = one("QG_PLAN_REQUEST", plan_bytes("h-dup", "bowl", pad_depth_m=0.001, **FAST), "h-dup")
+        assert other.status == S.ERROR_DUPLICATE and "other content" in other.message
+        # garbage nobody can answer: ignored, logged
+        raw.lc.publish("QG_PLAN_REQUEST", b"\x01\x02\x03")
+        raw.lc.publish("QG_SNAPSHOT_REQUEST", os.urandom(40))
+        time.sleep(0.3)
+    finally:
+        raw.close()
+    # still up and answering
+    assert daemon.alive()
+    plan = client.plan("bowl", settings(**FAST))
+    assert plan.status == S.OK and plan.num_valid > 0
+    hb = client.planners()[daemon.instance_id]
+    assert hb.requests_failed >= 12 and hb.objects_loaded >= 1
+    assert "ignored an unreadable" in daemon.text()
+
+
+def test_client_errors_are_raised_with_the_status(client):
+    with pytest.raises(BusError) as e:
+        client.plan("never_loaded", settings(**FAST))
+    assert e.value.status == S.ERROR_NOT_FOUND and "never_loaded" in str(e.value)
+    reply = client.plan("never_loaded", check=False)
+    assert reply.status == S.ERROR_NOT_FOUND
+
+
+def test_kill9_during_plan_then_restart(tmp_path):
+    require_privbus()
+    iid = "qgtest-victim"
+    d = Daemon(iid, "--heartbeat-period", "0.05")
+    try:
+        with PlannerClient(target=iid, resend_s=0.5) as c:
+            c.wait_for_planner(timeout=15, instance_id=iid)
+            c.load("squeeze", uri="objects/squeeze_bottle.ply")
+            rid = c.new_request_id()
+            result = {}
+
+            def ask():
+                t0 = time.monotonic()
+                try:
+                    result["reply"] = c.plan("squeeze", no_cache=True, timeout=3.0, request_id=rid)
+                except BusTimeout as e:
+                    result["timeout"] = e
+                result["elapsed"] = time.monotonic() - t0
+
+            th = threading.Thread(target=ask)
+            th.start()
+            # Kill it while its heartbeat says it is working on our request.
+            deadline = time.monotonic() + 5
+            while time.monotonic() < deadline:
+                hb = c.planners().get(iid)
+                if hb is not None and hb.busy and hb.current_request_id == rid:
+                    break
+                time.sleep(0.01)
+            else:
+                pytest.fail("the planner never reported being busy with the plan")
+            d.proc.send_signal(signal.SIGKILL)
+            d.proc.wait(5)
+            th.join(10)
+            assert not th.is_alive(), "the client hung"
+            assert "timeout" in result, f"expected a timeout, got {result}"
+            assert result["elapsed"] < 5
+
+            d = Daemon(iid, "--heartbeat-period", "0.05")
+            c.wait_for_planner(timeout=15, instance_id=iid)
+            # The restarted planner starts empty: load again, then the same request id.
+            deadline = time.monotonic() + 5
+            while c.planners().get(iid) is None or c.planners()[iid].uptime_s > 5:
+                assert time.monotonic() < deadline
+                time.sleep(0.05)
+            c.load("squeeze", uri="objects/squeeze_bottle.ply")
+            plan = c.plan("squeeze", no_cache=True, timeout=30.0, request_id=rid)
+            assert plan.status == S.OK and plan.request_id == rid and plan.num_valid > 0
+    finally:
+        assert d.stop() == 0, d.text()
+
+
+@pytest.mark.parametrize("sig", [signal.SIGINT, signal.SIGTERM])
+def test_clean_shutdown(sig):
+    require_privbus()
+    d = Daemon(f"qgtest-stop-{int(sig)}")
+    with PlannerClient(target=d.instance_id) as c:
+        c.wait_for_planner(timeout=15, instance_id=d.instance_id)
+    assert d.stop(sig) == 0
+    assert "down" in d.text()
+
+
+def test_channel_prefix():
+    require_privbus()
+    d = Daemon("qgtest-rig2", "--channel-prefix", "RIG2_")
+    try:
+        with PlannerClient(prefix="RIG2_", target="qgtest-rig2") as c2:
+            c2.wait_for_planner(timeout=15, instance_id="qgtest-rig2")
+            assert c2.load("bowl", uri="objects/bowl.ply").status == S.OK
+        with PlannerClient(prefix="", target="qgtest-rig2") as c0:
+            with pytest.raises(BusTimeout):
+                c0.load("bowl", uri="objects/bowl.ply", timeout=1.5)
+    finally:
+        assert d.stop() == 0
+
+
+def test_plugin_of_another_api_version_is_refused():
+    for env, expect in (("QG_FAKE_PLUGIN_V99", "speaks plugin API version 99; this daemon needs version 1"),
+                        ("QG_FAKE_PLUGIN_NONE", "is not a quadgrasp planner plugin"),
+                        (None, "cannot load plugin")):
+        path = os.environ.get(env, "") if env else "/nonexistent/libquadgrasp.so"
+        assert path, f"{env} is not set (CTest sets it)"
+        r = subprocess.run([planner_exe(), "--plugin", path, "--lcm-url", "memq://"],
+                           capture_output=True, text=True, timeout=30)
+        assert r.returncode == 3, r.stderr
+        assert expect in r.stderr, r.stderr
+
+
+def test_bad_options_and_the_network_guard():
+    r = subprocess.run([planner_exe(), "--queue", "zero"], capture_output=True, text=True, timeout=30)
+    assert r.returncode == 2 and "--queue" in r.stderr
+    r = subprocess.run([planner_exe(), "--frobnicate"], capture_output=True, text=True, timeout=30)
+    assert r.returncode == 2 and "unknown option '--frobnicate'" in r.stderr
+    # The network guard: in a namespace with an interface besides lo (a veth pair inside a
+    # nested private namespace, so nothing can leave), the daemon refuses UDP multicast
+    # before it opens the bus; with --allow-network it would go on.
+    privbus = os.path.join(REPO, "scripts", "privbus")
+    r = subprocess.run([privbus, "--new", "sh", "-c",
+                        "ip link add qgv0 type veth peer name qgv1 && exec \"$0\" --lcm-url "
+                        "'udpm://239.255.76.67:7667?ttl=0'", planner_exe()],
+                       capture_output=True, text=True, timeout=30)
+    assert r.returncode == 2, r.stderr
+    assert "refusing UDP multicast" in r.stderr and "qgv0" in r.stderr, r.stderr

@@ -41,3 +41,4 @@ endforeach()
 
 add_subdirectory(tools)
 add_subdirectory(daemon)
+include(install.cmake)

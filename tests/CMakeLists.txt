@@ -70,3 +70,8 @@ add_test(NAME planner_bus
 set_tests_properties(planner_bus PROPERTIES
   ENVIRONMENT "PYTHONPATH=${QG_LCMTYPES_PYTHON_DIR}:${PROJECT_SOURCE_DIR}/orchestrator;PYTHONDONTWRITEBYTECODE=1;QG_SOURCE_DIR=${PROJECT_SOURCE_DIR};QG_PLANNER=$<TARGET_FILE:quadgrasp_planner>;QG_FAKE_PLUGIN_V99=$<TARGET_FILE:qg_fake_plugin_v99>;QG_FAKE_PLUGIN_NONE=$<TARGET_FILE:qg_fake_plugin_none>"
   TIMEOUT 300)
+
+# `cmake --install` gives a package: a tiny consumer project builds against the install tree.
+add_test(NAME install_consumer
+  COMMAND "${CMAKE_CURRENT_SOURCE_DIR}/consumer/run_consumer_test.sh" "${PROJECT_BINARY_DIR}")
+set_tests_properties(install_consumer PROPERTIES TIMEOUT 600)

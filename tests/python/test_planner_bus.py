@@ -110,6 +110,19 @@ def test_load_plan_three_objects(client):
         again = client.plan(name, settings(**FAST))
         assert again.cached and [c.candidate_id for c in again.candidates] == \
             [c.candidate_id for c in plan.candidates]
+        # A snapshot of the best grasp: a real PNG with the object pinched between the pads.
+        best = plan.candidates[0]
+        snap = client.snapshot(name, candidate_id=best.candidate_id, plan_request_id=again.request_id,
+                               width=480, height=360)
+        assert snap.status == S.OK and snap.format == "png" and snap.size == len(snap.data)
+        assert snap.candidate_id == best.candidate_id and snap.view == "grasp"
+        img = decode_png(snap.data)
+        assert img.shape[1] == snap.width == 480 and img.shape[0] == snap.height >= 360
+        check_pinch(img, name)
+        sheet = client.snapshot(name, view="sheet", width=900, height=260)
+        img = decode_png(sheet.data)
+        assert img.shape[1] >= 880
+        assert nonwhite(img[:260, :290]) > 0.05 * 260 * 290, "cluster panel is empty"
 
 
 def test_bus_log_written_and_decoded(daemon, tmp_path):
@@ -139,6 +152,39 @@ def test_bus_log_written_and_decoded(daemon, tmp_path):
     assert len(replies) == 1 and replies[0].num_valid == plan.num_valid
     assert any(m.object_id == "salt" for m in seen["QG_OBJECT_STATUS"])
     assert any(h.instance_id == daemon.instance_id for h in seen["QG_HEARTBEAT"])
+
+
+def decode_png(data):
+    import io
+    import numpy as np
+    from PIL import Image
+    im = Image.open(io.BytesIO(bytes(data)))
+    assert im.format == "PNG"
+    return np.asarray(im.convert("RGB")).astype(int)
+
+
+def nonwhite(img):
+    return int(((img < 235).any(axis=2)).sum())
+
+
+def check_pinch(img, name):
+    """Both pads are drawn (pad 0 red, pad 1 blue), apart, and the object lies between them."""
+    import numpy as np
+    view = img[:, : int(img.shape[1] * 0.8)]  # the pressure insets are at the right
+    r, g, b = view[..., 0], view[..., 1], view[..., 2]
+    red = (r > 150) & (g < 90) & (b < 90)
+    blue = (b > 150) & (r < 90) & (g < 140)
+    assert red.sum() > 40 and blue.sum() > 40, f"{name}: pads not visible ({red.sum()} red, {blue.sum()} blue px)"
+    ry, rx = np.argwhere(red).mean(axis=0)
+    by, bx = np.argwhere(blue).mean(axis=0)
+    assert abs(rx - bx) > 15, f"{name}: the pads overlap in the picture"
+    # Along the segment between the pad centres, most pixels are the object (not white).
+    t = np.linspace(0.2, 0.8, 25)
+    xs = (rx + t * (bx - rx)).astype(int)
+    ys = (ry + t * (by - ry)).astype(int)
+    between = view[ys, xs]
+    covered = ((between < 235).any(axis=1)).mean()
+    assert covered > 0.8, f"{name}: only {covered:.0%} of the line between the pads is the object"
 
 
 class Raw:

@@ -1,6 +1,8 @@
 #include "service/service.hpp"
 
+#include "clustering/cluster.hpp"
 #include "gripper/gripper.hpp"
+#include "render/render.hpp"
 #include "service/snapshot_render.hpp"
 
 #include <nlohmann/json.hpp>
@@ -313,6 +315,7 @@ struct Object {
   double mass = 0.0, volume = 0.0;
   Eigen::Vector3d com = Eigen::Vector3d::Zero();
   quadgrasp::object_status status;  // the reply it was loaded with (request fields blank)
+  std::shared_ptr<const MergeTree> tree;  // made on the first snapshot that needs clusters
   // Plans of this object by plan request id (for snapshots), latest last.
   std::list<std::pair<std::string, std::string>> plans;  // (request id, plan cache key)
 };
@@ -329,6 +332,7 @@ struct PlannerService::Impl {
   ServiceConfig config;
   PlannerSettings defaults;
   Planner planner;
+  SnapshotRenderer renderer;
   std::list<Object> objects;  // most recently used first
   std::list<std::pair<std::string, std::shared_ptr<PlanEntry>>> plan_cache;  // most recent first
 
@@ -763,10 +767,10 @@ quadgrasp::snapshot PlannerService::snapshot(const quadgrasp::snapshot_request& 
     check_object_id(r.object_id);
     if (!r.format.empty() && r.format != "png")
       throw Refusal{Status::ERROR_UNSUPPORTED, "format \"" + r.format.substr(0, 40) + "\" is not supported (only png)"};
-    static const char* views[] = {"iso", "front", "side", "top", "grasp"};
+    static const char* views[] = {"iso", "front", "side", "top", "grasp", "sheet"};
     if (std::find(std::begin(views), std::end(views), out.view) == std::end(views))
       throw Refusal{Status::ERROR_BAD_REQUEST, "view \"" + out.view.substr(0, 40) +
-                                                   "\" must be one of iso, front, side, top, grasp"};
+                                                   "\" must be one of iso, front, side, top, grasp, sheet"};
     const int w = r.width == 0 ? 640 : r.width, h = r.height == 0 ? 480 : r.height;
     if (w < 16 || h < 16 || w > impl_->config.max_image_side || h > impl_->config.max_image_side)
       throw Refusal{Status::ERROR_BAD_REQUEST, "image size " + std::to_string(w) + "x" + std::to_string(h) +
@@ -781,16 +785,16 @@ quadgrasp::snapshot PlannerService::snapshot(const quadgrasp::snapshot_request& 
 
     SnapshotInput in;
     in.mesh = obj->mesh.get();
+    in.name = obj->name.empty() ? obj->id : obj->name;
     in.width = w;
     in.height = h;
     in.view = out.view;
     in.show_clusters = r.show_clusters;
-    in.show_contacts = r.show_contacts;
-    in.error_level = r.error_level_m;
     in.caption = r.caption;
     in.gripper = impl_->defaults.gripper;
+    const bool sheet = out.view == "sheet";
     std::shared_ptr<PlanEntry> entry;
-    if (r.candidate_id > 0 || !r.plan_request_id.empty()) {
+    if (r.candidate_id > 0 || !r.plan_request_id.empty() || sheet) {
       std::string key;
       if (r.plan_request_id.empty()) {
         if (!obj->plans.empty()) key = obj->plans.back().second;
@@ -806,15 +810,35 @@ quadgrasp::snapshot PlannerService::snapshot(const quadgrasp::snapshot_request& 
       if (!entry) throw Refusal{Status::ERROR_NOT_FOUND, "the plan of that request is no longer cached: plan again"};
       in.plan = entry->result.get();
       in.gripper = entry->settings.gripper;
-      if (r.candidate_id > 0) {
+      if (r.candidate_id > 0 && !sheet) {
         for (const PlanCandidate& c : entry->result->candidates)
           if (c.id == r.candidate_id) in.candidate = &c;
         if (!in.candidate)
           throw Refusal{Status::ERROR_NOT_FOUND, "candidate " + std::to_string(r.candidate_id) + " is not in that plan"};
       }
     }
-    SnapshotOutput img = render_snapshot(in);
+    // Cluster labels: at error_level_m, else the level of the plan's best constriction (or best
+    // convex) grasp, else its coarsest level, else 1 mm.
+    std::vector<int> labels;
+    if (r.show_clusters || sheet) {
+      if (!obj->tree) obj->tree = std::make_shared<const MergeTree>(build_merge_tree(*obj->mesh));
+      double level = r.error_level_m;
+      if (level == 0 && in.plan) {
+        const PlanCandidate* b = best_constriction(*in.plan);
+        if (!b) b = best_convex(*in.plan);
+        if (b) level = b->level;
+        else if (!in.plan->error_levels.empty())
+          level = *std::max_element(in.plan->error_levels.begin(), in.plan->error_levels.end());
+      }
+      if (level == 0) level = 1e-3;
+      const Cut cut = obj->tree->cut_at_level(level);
+      labels = cut.face_cluster;
+      in.face_cluster = &labels;
+      in.cluster_note = num(level * 1e3, 3) + " mm level, " + std::to_string(cut.nodes.size()) + " clusters";
+    }
+    SnapshotOutput img = impl_->renderer.render(in);
     out.status = Status::OK;
+    out.view = img.view;
     out.width = img.width;
     out.height = img.height;
     out.caption = img.caption;
@@ -827,6 +851,8 @@ quadgrasp::snapshot PlannerService::snapshot(const quadgrasp::snapshot_request& 
     return out;
   } catch (const Refusal& e) {
     return fail(e.status, e.message);
+  } catch (const RenderError& e) {
+    return fail(Status::ERROR_INTERNAL, std::string("rendering failed: ") + e.what());
   } catch (const std::exception& e) {
     return fail(Status::ERROR_INTERNAL, std::string("internal error while rendering: ") + e.what());
   }

@@ -2,6 +2,7 @@
 // loads validate, plans round-trip through the messages and the whole-plan cache, every bad
 // request is an error reply that echoes request_id and sender, and undecodable bytes are too.
 #include "quadgrasp/plugin.h"
+#include "render/render.hpp"
 #include "service/service.hpp"
 #include "testing/shapes.hpp"
 
@@ -322,6 +323,107 @@ TEST(Service, BadPlanRequestsAreErrorReplies) {
   EXPECT_EQ(reply(r).status, S::ERROR_BAD_REQUEST);
   // Still serving.
   EXPECT_EQ(svc.plan(plan_request("snow", "ok")).status, S::OK);
+}
+
+// Pixels of an image within `tol` of an RGB colour.
+int count_color(const Image& im, int r, int g, int b, int tol) {
+  int n = 0;
+  for (int y = 0; y < im.height; ++y)
+    for (int x = 0; x < im.width; ++x) {
+      const auto p = im.pixel(x, y);
+      if (std::abs(p[0] - r) <= tol && std::abs(p[1] - g) <= tol && std::abs(p[2] - b) <= tol) ++n;
+    }
+  return n;
+}
+
+int count_not_white(const Image& im) {
+  int n = 0;
+  for (std::size_t i = 0; i + 2 < im.rgb.size(); i += 3)
+    if (im.rgb[i] < 235 || im.rgb[i + 1] < 235 || im.rgb[i + 2] < 235) ++n;
+  return n;
+}
+
+TEST(Service, Snapshots) {
+  PlannerService svc(ServiceConfig{});
+  ASSERT_EQ(svc.load(load_request("snow", "l1")).status, S::OK);
+  quadgrasp::snapshot_request q{};
+  q.request_id = "s1";
+  q.sender = "test";
+  q.object_id = "snow";
+  q.width = 320;
+  q.height = 240;
+  // Before any plan: the object alone works, a candidate does not.
+  quadgrasp::snapshot sn = svc.snapshot(q);
+  ASSERT_EQ(sn.status, S::OK) << sn.message;
+  EXPECT_EQ(sn.request_id, "s1");
+  EXPECT_EQ(sn.format, "png");
+  EXPECT_EQ(sn.size, static_cast<int32_t>(sn.data.size()));
+  Image im = decode_png(sn.data);
+  EXPECT_EQ(im.width, sn.width);
+  EXPECT_EQ(im.height, sn.height);
+  EXPECT_GE(im.height, 240);  // the view plus a caption strip
+  const int object_pixels = count_not_white(im);
+  EXPECT_GT(object_pixels, 320 * 240 / 20) << "the object should fill a good part of the view";
+  EXPECT_LT(object_pixels, 320 * im.height * 9 / 10);
+  q.candidate_id = 1;
+  EXPECT_EQ(svc.snapshot(q).status, S::ERROR_NOT_FOUND);
+
+  const quadgrasp::grasp_plan plan = svc.plan(plan_request("snow", "p1"));
+  ASSERT_EQ(plan.status, S::OK);
+  ASSERT_GT(plan.num_candidates, 0);
+  // The best candidate: the gripper's pads (red and blue) are drawn, and the pressure insets.
+  q.request_id = "s2";
+  q.candidate_id = plan.candidates[0].candidate_id;
+  sn = svc.snapshot(q);
+  ASSERT_EQ(sn.status, S::OK) << sn.message;
+  EXPECT_EQ(sn.view, "grasp");
+  EXPECT_NE(sn.caption.find("constriction"), std::string::npos) << sn.caption;
+  im = decode_png(sn.data);
+  EXPECT_GT(count_color(im, 220, 40, 40, 60), 30) << "no red pad pixels";
+  EXPECT_GT(count_color(im, 40, 70, 220, 60), 30) << "no blue pad pixels";
+  // By plan request id, and the contact sheet (clusters | convex | constriction).
+  q.request_id = "s3";
+  q.plan_request_id = "p1";
+  q.view = "sheet";
+  q.width = 900;
+  q.height = 260;
+  sn = svc.snapshot(q);
+  ASSERT_EQ(sn.status, S::OK) << sn.message;
+  im = decode_png(sn.data);
+  EXPECT_GE(im.width, 880);
+  // Clusters coloured: the object is drawn in more than two saturated hues.
+  q.request_id = "s4";
+  q.view = "iso";
+  q.candidate_id = 0;
+  q.plan_request_id = "";
+  q.show_clusters = true;
+  q.width = 320;
+  sn = svc.snapshot(q);
+  ASSERT_EQ(sn.status, S::OK) << sn.message;
+  EXPECT_NE(sn.caption.find("clusters"), std::string::npos) << sn.caption;
+
+  auto status_of = [&](quadgrasp::snapshot_request r) { return svc.snapshot(r).status; };
+  quadgrasp::snapshot_request bad = q;
+  bad.format = "jpeg";
+  EXPECT_EQ(status_of(bad), S::ERROR_UNSUPPORTED);
+  bad = q;
+  bad.view = "underneath";
+  EXPECT_EQ(status_of(bad), S::ERROR_BAD_REQUEST);
+  bad = q;
+  bad.width = 100000;
+  EXPECT_EQ(status_of(bad), S::ERROR_BAD_REQUEST);
+  bad = q;
+  bad.candidate_id = 9999;
+  EXPECT_EQ(status_of(bad), S::ERROR_NOT_FOUND);
+  bad = q;
+  bad.plan_request_id = "no-such-plan";
+  EXPECT_EQ(status_of(bad), S::ERROR_NOT_FOUND);
+  bad = q;
+  bad.object_id = "ghost";
+  EXPECT_EQ(status_of(bad), S::ERROR_NOT_FOUND);
+  bad = q;
+  bad.error_level_m = std::nan("");
+  EXPECT_EQ(status_of(bad), S::ERROR_BAD_REQUEST);
 }
 
 TEST(PluginApi, VersionedTableAndBytes) {

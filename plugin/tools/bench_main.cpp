@@ -12,6 +12,7 @@
 //                                    rules: tie_floor = tie_band = 0)
 #include "clustering/cluster.hpp"
 #include "bench_plan.hpp"
+#include "bench_render.hpp"
 #include "json.hpp"
 #include "mesh/mesh.hpp"
 #include "testing/shapes.hpp"
@@ -160,6 +161,7 @@ int main(int argc, char** argv) {
   if (peak_worst > 0) std::printf("\ncluster_peak_mb (100k, worst mesh): %.0f\n", peak_worst);
   Json planner_keys;
   if (plan) planner_keys = tools::bench_planner(QG_MODELS_DIR, runs, quick);
+  const Json render_keys = tools::bench_render(QG_MODELS_DIR, runs, quick);
   if (!json_path.empty()) {
     // This program writes its own keys only; scripts/bench merges them into an existing file so
     // that the keys of other stages' benchmarks are kept.
@@ -171,6 +173,7 @@ int main(int argc, char** argv) {
     out.set("cluster_runs", runs);
     if (baseline) out.set("cluster_baselines", base);
     if (plan) out.merge(planner_keys);
+    out.merge(render_keys);
     std::ofstream f(json_path);
     if (!(f << out.dump())) {
       std::cerr << "quadgrasp_bench: cannot write " << json_path << "\n";

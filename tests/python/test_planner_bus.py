@@ -425,3 +425,45 @@ def test_bad_options_and_the_network_guard():
                        capture_output=True, text=True, timeout=30)
     assert r.returncode == 2, r.stderr
     assert "refusing UDP multicast" in r.stderr and "qgv0" in r.stderr, r.stderr
+
+
+def test_shutdown_answers_the_queue():
+    """SIGTERM while a plan runs and two wait: the running one finishes, the queued ones are
+    answered ERROR_CANCELLED, the daemon exits 0."""
+    require_privbus()
+    iid = "qgtest-shutdown"
+    d = Daemon(iid, "--heartbeat-period", "0.05")
+    raw = Raw()
+    try:
+        with PlannerClient(target=iid) as c:
+            c.wait_for_planner(timeout=15, instance_id=iid)
+            c.load("squeeze", uri="objects/squeeze_bottle.ply")
+            for i in range(3):
+                r = quadgrasp.plan_request()
+                r.request_id, r.sender, r.target, r.object_id, r.no_cache = f"q{i}", "raw", iid, "squeeze", True
+                raw.lc.publish("QG_PLAN_REQUEST", r.encode())
+            deadline = time.monotonic() + 5
+            while time.monotonic() < deadline:
+                hb = c.planners().get(iid)
+                if hb is not None and hb.busy and hb.queue_length == 3:
+                    break
+                time.sleep(0.01)
+            else:
+                pytest.fail("the planner never had one running and two queued")
+            d.proc.send_signal(signal.SIGTERM)
+            assert d.proc.wait(30) == 0, d.text()
+        time.sleep(0.3)
+        with raw.lock:
+            by_id = {}
+            for m in raw.replies:
+                if m.sender == "raw":
+                    by_id.setdefault(m.request_id, []).append(m)
+        assert sorted(by_id) == ["q0", "q1", "q2"], by_id.keys()
+        assert all(len(v) == 1 for v in by_id.values())
+        assert by_id["q0"][0].status == S.OK
+        for q in ("q1", "q2"):
+            assert by_id[q][0].status == S.ERROR_CANCELLED and "shutting down" in by_id[q][0].message
+    finally:
+        raw.close()
+        if d.alive():
+            d.stop()

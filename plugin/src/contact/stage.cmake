@@ -25,9 +25,16 @@ set(_qg_contact_env
   "QG_SOURCE_DIR=${PROJECT_SOURCE_DIR}"
   "MPLBACKEND=Agg")
 set(_qg_contact_pytest ${QG_PYTHON} -m pytest -q -p no:cacheprovider)
-foreach(_t contact_cli stability_hull plot_fig9)
+foreach(_t contact_cli plot_fig9)
   add_test(NAME ${_t}_python
     COMMAND ${_qg_contact_pytest} "${CMAKE_CURRENT_SOURCE_DIR}/src/contact/test/test_${_t}.py")
   set_tests_properties(${_t}_python PROPERTIES ENVIRONMENT "${_qg_contact_env}" TIMEOUT 600)
+endforeach()
+# The brute-force hull check is the slowest test: three shards that CTest can run in parallel.
+foreach(_i 0 1 2)
+  add_test(NAME stability_hull_python_${_i}
+    COMMAND ${_qg_contact_pytest} "${CMAKE_CURRENT_SOURCE_DIR}/src/contact/test/test_stability_hull.py")
+  set_tests_properties(stability_hull_python_${_i} PROPERTIES
+    ENVIRONMENT "${_qg_contact_env};QG_HULL_SHARD=${_i}/3" TIMEOUT 600)
 endforeach()
 set_target_properties(quadgrasp_contact PROPERTIES RUNTIME_OUTPUT_DIRECTORY ${PROJECT_BINARY_DIR}/plugin/tools)

@@ -168,7 +168,18 @@ CASES = {
 }
 
 
-@pytest.mark.parametrize("name", list(CASES))
+def shard(names):
+    """QG_HULL_SHARD=i/n keeps every n-th case from the i-th (CTest runs the shards in
+    parallel); unset: all cases."""
+    spec = os.environ.get("QG_HULL_SHARD", "")
+    if not spec:
+        return names
+    i, n = (int(x) for x in spec.split("/"))
+    assert 0 <= i < n, f"QG_HULL_SHARD={spec!r}: need i/n with 0 <= i < n"
+    return names[i::n]
+
+
+@pytest.mark.parametrize("name", shard(list(CASES)))
 def test_index_matches_convex_hull(name):
     contacts, com, rho, mu = CASES[name]
     out = run_index(contacts, com, rho, mu)

@@ -353,6 +353,7 @@ struct PlannerService::Impl {
     return nullptr;
   }
   void put_plan(const std::string& key, std::shared_ptr<PlanEntry> e) {
+    plan_cache.remove_if([&](const auto& p) { return p.first == key; });  // a no_cache re-plan replaces it
     plan_cache.emplace_front(key, std::move(e));
     while (plan_cache.size() > config.plan_cache) plan_cache.pop_back();
   }

@@ -3,6 +3,7 @@
 // (hyperboloid, two-surface) candidate with their contact areas, e_n and stability index.
 // With --json, every candidate with its numbers. Exit status: 0 all meshes planned, 1 some
 // mesh failed (its error is printed, the others still run), 2 bad command line.
+#include "object_input.hpp"
 #include "json.hpp"
 #include "mesh/mesh.hpp"
 #include "planner/planner.hpp"
@@ -221,25 +222,7 @@ int main(int argc, char** argv) {
   for (const std::string& path : inputs) {
     const std::string name = fs::path(path).stem().string();
     try {
-      MeshLoadOptions lo;
-      lo.scale = scale;
-      Mesh loaded = load_mesh(path, lo);
-      if (scale_auto && loaded.report.suggested_scale != 1.0) {
-        lo.scale = scale * loaded.report.suggested_scale;
-        loaded = load_mesh(path, lo);
-      }
-      // Turn the up axis to z and stand the mesh on z = 0 (the table top at the placement).
-      std::vector<Eigen::Vector3d> v = loaded.vertices;
-      double zmin = INFINITY;
-      for (auto& p : v) {
-        if (up == 'y') p = Eigen::Vector3d(p.x(), -p.z(), p.y());
-        else if (up == 'x') p = Eigen::Vector3d(-p.z(), p.y(), p.x());
-        zmin = std::min(zmin, p.z());
-      }
-      for (auto& p : v) p.z() -= zmin;
-      MeshLoadOptions keep;  // already scaled
-      keep.max_triangles = lo.max_triangles;
-      const Mesh mesh = build_mesh(std::move(v), loaded.triangles, path, keep);
+      const Mesh mesh = tools::load_standing_mesh(path, scale, scale_auto, up);
       PlanRequest req;
       req.mesh = &mesh;
       req.settings = settings;

@@ -4,6 +4,7 @@
 // (clusters | best convex | best constriction, one row of the paper's Fig. 10).
 // Exit status: 0 all meshes drawn, 1 some mesh failed in planning or drawing (the others still
 // run), 2 bad command line or bad input (missing file, not a mesh), one line on stderr.
+#include "object_input.hpp"
 #include "clustering/cluster.hpp"
 #include "mesh/mesh.hpp"
 #include "planner/planner.hpp"
@@ -175,25 +176,7 @@ int main(int argc, char** argv) {
     const std::string name = fs::path(path).stem().string();
     Mesh mesh;
     try {
-      MeshLoadOptions lo;
-      lo.scale = scale;
-      Mesh loaded = load_mesh(path, lo);
-      if (scale_auto && loaded.report.suggested_scale != 1.0) {
-        lo.scale = scale * loaded.report.suggested_scale;
-        loaded = load_mesh(path, lo);
-      }
-      // Turn the up axis to z and stand the mesh on z = 0 (as quadgrasp_plan does).
-      std::vector<Eigen::Vector3d> v = loaded.vertices;
-      double zmin = INFINITY;
-      for (auto& p : v) {
-        if (up == 'y') p = Eigen::Vector3d(p.x(), -p.z(), p.y());
-        else if (up == 'x') p = Eigen::Vector3d(-p.z(), p.y(), p.x());
-        zmin = std::min(zmin, p.z());
-      }
-      for (auto& p : v) p.z() -= zmin;
-      MeshLoadOptions keep;
-      keep.max_triangles = lo.max_triangles;
-      mesh = build_mesh(std::move(v), loaded.triangles, path, keep);
+      mesh = tools::load_standing_mesh(path, scale, scale_auto, up);
     } catch (const MeshError& e) {
       std::cerr << "quadgrasp_render: " << e.what() << "\n";
       status = 2;

@@ -227,6 +227,7 @@ std::vector<uint8_t> repeat_reply(Kind kind, const std::vector<uint8_t>& stored)
 struct Reply {
   int8_t status = S::ERROR_INTERNAL;
   std::string message;
+  std::string object_id;
   int32_t valid = -1;
 };
 
@@ -236,6 +237,7 @@ Reply summarize(Kind kind, const std::vector<uint8_t>& b) {
     if (qgbus::decode(m, b.data(), static_cast<int>(b.size())) < 0) return;
     r.status = m.status;
     r.message = m.message;
+    r.object_id = m.object_id;
     if constexpr (std::is_same_v<decltype(m), quadgrasp::grasp_plan>) r.valid = m.num_valid;
   };
   if (kind == Kind::kLoad) read(quadgrasp::object_status{});
@@ -341,11 +343,13 @@ class Daemon {
       std::cerr << "[" << o_.instance_id << "] publish on " << channel << " failed (" << b.size() << " bytes)\n";
   }
 
-  void publish_reply(const Job& j, const std::vector<uint8_t>& reply) {
+  /// Publishes a terminal reply, counts it, and returns what it says.
+  Reply publish_reply(const Job& j, const std::vector<uint8_t>& reply) {
     publish_raw(reply_channel(j.kind), reply);
-    const Reply r = summarize(j.kind, reply);
+    Reply r = summarize(j.kind, reply);
     if (r.status == S::OK) ++done_;
     else ++failed_;
+    return r;
   }
 
   // Handler boundary: nothing thrown here may reach LCM.
@@ -473,8 +477,7 @@ class Daemon {
       if (reply.size() + 8 > static_cast<std::size_t>(S::MAX_MESSAGE_BYTES))
         reply = error_reply(j.kind, j.request_id, j.sender, o_.instance_id, S::ERROR_TOO_LARGE,
                             "the reply is " + std::to_string(reply.size()) + " bytes, over the bus limit");
-      publish_reply(j, reply);
-      const Reply r = summarize(j.kind, reply);
+      const Reply r = publish_reply(j, reply);
       std::ostringstream line;
       line << kind_name(j.kind) << " " << j.request_id << " from " << j.sender << ": " << qgbus::status_name(r.status)
            << " in " << std::chrono::duration<double>(Clock::now() - t0).count() << " s";
@@ -488,17 +491,11 @@ class Daemon {
           it->second.done = true;
           it->second.reply = std::move(reply);
         }
-        if (j.kind == Kind::kLoad && r.status == S::OK) objects_.insert(object_id_of(j));
+        if (j.kind == Kind::kLoad && r.status == S::OK) objects_.insert(r.object_id);
         busy_ = false;
         current_.clear();
       }
     }
-  }
-
-  static std::string object_id_of(const Job& j) {
-    quadgrasp::object_load m;
-    if (qgbus::decode(m, j.bytes.data(), static_cast<int>(j.bytes.size())) < 0) return "";
-    return m.object_id;
   }
 
   void heartbeat() {

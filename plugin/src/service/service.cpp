@@ -252,12 +252,7 @@ PlannerSettings settings_from_message(const quadgrasp::planner_settings& m, cons
   if (m.pad_length_m != 0) {
     // The finger must stay at least as long as the pad plus its tip extension.
     s.gripper.pad.length_m = m.pad_length_m;
-    const double need = m.pad_length_m + s.gripper.finger.tip_extension_m;
-    if (s.gripper.finger.length_m < need) {
-      const double grow = need - s.gripper.finger.length_m;
-      s.gripper.finger.length_m = need;
-      s.gripper.palm.center_m.z() -= grow;
-    }
+    s.gripper.finger.length_m = std::max(s.gripper.finger.length_m, m.pad_length_m + s.gripper.finger.tip_extension_m);
     // Keep the palm's front face at the finger roots.
     const double root = s.gripper.finger_tip_z() - s.gripper.finger.length_m;
     s.gripper.palm.center_m.z() = root - 0.5 * s.gripper.palm.size_m.z();

@@ -130,6 +130,25 @@ TEST(ModelUri, ResolvesOnlyInsideTheRoots) {
   }
 }
 
+TEST(Settings, GripperOverridesKeepTheGripperConsistent) {
+  const PlannerSettings d;
+  quadgrasp::planner_settings m{};
+  m.pad_length_m = 0.2;  // longer than the default finger: the finger grows, the palm follows
+  m.stroke_m = 0.3;
+  const PlannerSettings s = settings_from_message(m, d);
+  EXPECT_EQ(s.gripper.pad.length_m, 0.2);
+  EXPECT_EQ(s.gripper.stroke.max_opening_m, 0.3);
+  EXPECT_GE(s.gripper.finger.length_m, 0.2 + s.gripper.finger.tip_extension_m);
+  const double root = s.gripper.finger_tip_z() - s.gripper.finger.length_m;
+  EXPECT_NEAR(s.gripper.palm.center_m.z() + 0.5 * s.gripper.palm.size_m.z(), root, 1e-12);
+  EXPECT_NO_THROW(s.gripper.validate());
+  // Zero everywhere is the defaults.
+  const PlannerSettings z = settings_from_message(quadgrasp::planner_settings{}, d);
+  EXPECT_TRUE(z.gripper == d.gripper);
+  EXPECT_EQ(z.error_levels, d.error_levels);
+  EXPECT_EQ(z.friction_mu, d.friction_mu);
+}
+
 TEST(Service, LoadValidatesAndEchoes) {
   TempDir root;
   write_ascii_ply(root.path / "snowman_mm.ply", snowman_soup(), 1000.0);

@@ -114,7 +114,7 @@ add_custom_command(
 
 add_custom_target(quadgrasp_lcmtypes_gen ALL
   DEPENDS ${_qg_cpp_out} ${_qg_py_out} "${_qg_py_dir}/qgbus.py"
-  SOURCES ${_qg_lcm_files} include/qgbus.hpp python/qgbus.py)
+  SOURCES ${_qg_lcm_files} include/qgbus.hpp include/qgbus_process.hpp python/qgbus.py)
 
 add_library(quadgrasp_lcmtypes INTERFACE)
 # generated headers as SYSTEM: the project's -Wpedantic/-Wshadow stay quiet about lcm-gen's code

@@ -32,7 +32,8 @@ install(FILES ${CMAKE_CURRENT_SOURCE_DIR}/include/quadgrasp/plugin.h
   DESTINATION ${CMAKE_INSTALL_INCLUDEDIR}/quadgrasp)
 install(DIRECTORY ${QG_LCMTYPES_CPP_DIR}/quadgrasp/ DESTINATION ${CMAKE_INSTALL_INCLUDEDIR}/quadgrasp
   FILES_MATCHING PATTERN "*.hpp")
-install(FILES ${PROJECT_SOURCE_DIR}/lcmtypes/include/qgbus.hpp DESTINATION ${CMAKE_INSTALL_INCLUDEDIR})
+install(FILES ${PROJECT_SOURCE_DIR}/lcmtypes/include/qgbus.hpp ${PROJECT_SOURCE_DIR}/lcmtypes/include/qgbus_process.hpp
+        DESTINATION ${CMAKE_INSTALL_INCLUDEDIR})
 install(DIRECTORY ${PROJECT_SOURCE_DIR}/lcmtypes/ DESTINATION ${CMAKE_INSTALL_DATADIR}/quadgrasp/lcmtypes
   FILES_MATCHING PATTERN "*.lcm")
 install(FILES ${PROJECT_SOURCE_DIR}/models/gripper.json ${PROJECT_SOURCE_DIR}/models/pa10.json

@@ -8,6 +8,8 @@ add_library(quadgrasp_sim STATIC
   src/mass_properties.cpp
   src/pad_sampler.cpp
   src/trial.cpp
+  src/scene_render.cpp
+  src/executor.cpp
 )
 target_include_directories(quadgrasp_sim PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}/src)
 target_link_libraries(quadgrasp_sim PUBLIC quadgrasp PRIVATE PkgConfig::ODE nlohmann_json::nlohmann_json)
@@ -42,3 +44,12 @@ add_test(NAME sim_trial_cli_bad_input
   COMMAND ${CMAKE_COMMAND} -DEXE=$<TARGET_FILE:quadgrasp_sim_trial> -DSRC=${PROJECT_SOURCE_DIR}
           -P ${CMAKE_CURRENT_SOURCE_DIR}/test/cli_bad_input.cmake)
 set_tests_properties(sim_trial_cli_bad_input PROPERTIES LABELS sim TIMEOUT 120)
+
+# The simulated executor on the bus (docs/executor.md): quadgrasp_sim.
+# (The target is quadgrasp_sim_daemon because the library is quadgrasp_sim; the file is quadgrasp_sim.)
+add_executable(quadgrasp_sim_daemon daemon/sim_daemon.cpp)
+target_link_libraries(quadgrasp_sim_daemon PRIVATE quadgrasp_sim quadgrasp_lcmtypes Threads::Threads)
+target_compile_options(quadgrasp_sim_daemon PRIVATE ${QG_WARNINGS})
+target_compile_definitions(quadgrasp_sim_daemon PRIVATE QG_VERSION_STRING="${PROJECT_VERSION}")
+set_target_properties(quadgrasp_sim_daemon PROPERTIES OUTPUT_NAME quadgrasp_sim
+                      RUNTIME_OUTPUT_DIRECTORY ${PROJECT_BINARY_DIR}/sim)

@@ -1,4 +1,5 @@
-"""Planner client: load an object, plan it, take a snapshot, over LCM (docs/bus.md).
+"""Bus client: load an object, plan it, take a snapshot (planner), run a pick trial
+(executor: the simulator or a real driver), over LCM (docs/bus.md, docs/executor.md).
 
 The start of the orchestrator's transport layer. Every call sends one request with a fresh
 request_id, re-sends the identical bytes (same request_id) every `resend_s` until a reply with
@@ -12,6 +13,9 @@ error status raises BusError carrying the status and the planner's message.
         st = c.load("bottle", uri="objects/pet_bottle_2.ply")
         plan = c.plan("bottle")
         png = c.snapshot("bottle", candidate_id=plan.candidates[0].candidate_id).data
+        trial = c.execute("bottle", plan.candidates[0], uri="objects/pet_bottle_2.ply",
+                          settings_msg=plan_settings, mass_kg=0.35, snapshot_phases=("LIFT",))
+        trial.result.held, trial.result.max_torque_sustained_nm, trial.snapshots
 
 A background thread runs lcm.handle_timeout; replies to other request ids are ignored.
 """
@@ -44,6 +48,40 @@ class BusError(RuntimeError):
 
 class BusTimeout(TimeoutError):
     """No reply within the timeout."""
+
+
+class ExecutorLost(BusTimeout):
+    """The executor running a trial stopped sending heartbeats (died or left the bus)."""
+
+
+PHASES = ("QUEUED", "PLANNING_PATH", "PRE_GRASP", "APPROACH", "CLOSE", "LIFT", "HOLD",
+          "DISTURB", "DONE", "FAILED")
+DISTURB = {"none": 0, "torque": 1, "tilt": 2, "force": 3}
+REASONS = ("NONE", "UNREACHABLE", "COLLISION", "NO_CONTACT", "DROPPED_LIFT", "DROPPED_HOLD",
+           "SIM_UNSTABLE", "TIMEOUT", "ERROR")
+
+
+class Trial:
+    """What one execute request produced: the trial_result and everything streamed before it
+    (execute_status messages, snapshot messages, and arm_state messages when kept)."""
+
+    def __init__(self, request_id):
+        self.request_id = request_id
+        self.result = None
+        self.statuses = []
+        self.snapshots = []
+        self.arm_states = []
+        self.responder = ""
+
+    @property
+    def phases(self):
+        return [PHASES[s.phase] if 0 <= s.phase < len(PHASES) else str(s.phase)
+                for s in self.statuses]
+
+    @property
+    def reason(self):
+        r = self.result.failure_reason if self.result else -1
+        return REASONS[r] if 0 <= r < len(REASONS) else str(r)
 
 
 def mesh_data(vertices, triangles):
@@ -98,10 +136,16 @@ class PlannerClient:
         self.heartbeats = {}     # instance_id -> (receive time, heartbeat)
         self.ignored = 0         # replies for other request ids, undecodable messages
         self._subs = []
+        self._trials = {}        # request_id -> Trial being collected
+        self._keep_arm = set()   # request ids whose arm_state messages are kept
         for base, cls in (("QG_OBJECT_STATUS", quadgrasp.object_status),
                           ("QG_GRASP_PLAN", quadgrasp.grasp_plan),
-                          ("QG_SNAPSHOT", quadgrasp.snapshot)):
+                          ("QG_SNAPSHOT", quadgrasp.snapshot),
+                          ("QG_TRIAL_RESULT", quadgrasp.trial_result)):
             self._subs.append(self.lc.subscribe(self.channel(base), self._reply_handler(cls)))
+        for base, cls, kind in (("QG_EXECUTE_STATUS", quadgrasp.execute_status, "statuses"),
+                                ("QG_ARM_STATE", quadgrasp.arm_state, "arm_states")):
+            self._subs.append(self.lc.subscribe(self.channel(base), self._stream_handler(cls, kind)))
         self._subs.append(self.lc.subscribe(self.channel("QG_HEARTBEAT"), self._on_heartbeat))
         self._stop = threading.Event()
         self._thread = threading.Thread(target=self._loop, name="qgorch-lcm", daemon=True)
@@ -126,12 +170,32 @@ class PlannerClient:
                 self.ignored += 1
                 return
             with self._lock:
-                if msg.sender == self.sender and msg.request_id in self._waiting \
+                trial = self._trials.get(msg.request_id) if msg.sender == self.sender else None
+                if trial is not None and cls is quadgrasp.snapshot:
+                    trial.snapshots.append(msg)  # a trial picture, not a reply
+                    self._lock.notify_all()
+                elif msg.sender == self.sender and msg.request_id in self._waiting \
                         and msg.request_id not in self._replies:
                     self._replies[msg.request_id] = msg
                     self._lock.notify_all()
                 else:
                     self.ignored += 1
+        return handle
+
+    def _stream_handler(self, cls, kind):
+        def handle(_channel, data):
+            try:
+                msg = qgbus.decode(cls, data)
+            except ValueError:
+                self.ignored += 1
+                return
+            with self._lock:
+                trial = self._trials.get(msg.request_id) if msg.sender == self.sender else None
+                if trial is None or (kind == "arm_states" and msg.request_id not in self._keep_arm):
+                    return
+                getattr(trial, kind).append(msg)
+                trial.responder = msg.responder
+                self._lock.notify_all()
         return handle
 
     def _on_heartbeat(self, _channel, data):
@@ -162,9 +226,11 @@ class PlannerClient:
     def new_request_id(self):
         return f"{self.sender}-{next(self._counter)}"
 
-    def request(self, base_channel, msg, timeout, what, check=True):
+    def request(self, base_channel, msg, timeout, what, check=True, acked=None):
         """Publish `msg` (its request_id, sender, target set here when empty) and wait for the
-        reply with its request_id, re-sending the same bytes every resend_s."""
+        reply with its request_id, re-sending the same bytes every resend_s. With `acked` (a
+        function of no arguments), re-sending stops once it returns a true value (the
+        responder has the request and says so), and it may raise to end the wait early."""
         if not msg.request_id:
             msg.request_id = self.new_request_id()
         if not msg.sender:
@@ -181,18 +247,25 @@ class PlannerClient:
         with self._lock:
             self._waiting.add(rid)
         try:
+            sent = False
             while True:
-                self.lc.publish(self.channel(base_channel), data)
+                with self._lock:
+                    quiet = sent and acked is not None and acked()
+                if not quiet:
+                    self.lc.publish(self.channel(base_channel), data)
+                    sent = True
                 next_send = min(deadline, time.monotonic() + self.resend_s)
                 with self._lock:
                     while rid not in self._replies and time.monotonic() < next_send:
-                        self._lock.wait(max(0.0, next_send - time.monotonic()))
+                        self._lock.wait(max(0.0, min(0.5, next_send - time.monotonic())))
+                        if acked is not None:
+                            acked()  # may raise (e.g. ExecutorLost)
                     reply = self._replies.pop(rid, None)
                 if reply is not None:
                     break
                 if time.monotonic() >= deadline:
                     raise BusTimeout(f"{what}: no reply to request {rid} from "
-                                     f"{self.target or 'any planner'} within {timeout:g} s")
+                                     f"{self.target or 'any responder'} within {timeout:g} s")
         finally:
             with self._lock:
                 self._waiting.discard(rid)
@@ -249,32 +322,149 @@ class PlannerClient:
         r.caption = caption
         return self.request("QG_SNAPSHOT_REQUEST", r, timeout, f"snapshot {object_id}", check)
 
+    # -- the executor's request
+    def execute(self, object_id, candidate, settings_msg=None, uri="", vertices=None,
+                triangles=None, units="m", scale=0.0, mass_kg=0.0, density=0.0, friction=0.0,
+                placement=None, lift_height_m=0.0, hold_time_s=0.0, grip_force_n=0.0,
+                disturb="torque", disturb_rate=0.0, disturb_max=0.0, slip_limit_mm=0.0,
+                slip_limit_deg=0.0, max_sim_time_s=0.0, seed=0, snapshot_phases=(),
+                snapshot_size=(0, 0), arm_state_rate_hz=0.0, keep_arm_states=False,
+                timeout=120.0, check=True, request_id="", on_status=None):
+        """Run one pick trial of `candidate` (a grasp_candidate message) on an executor and
+        return a Trial (result + streamed messages). The object goes by uri, inline
+        (vertices, triangles) or by an object_id the executor had before. `placement` =
+        (position[3], quaternion wxyz[4]) or None (the settings' placement). Re-sending stops
+        once the executor acknowledges (QUEUED); while the trial runs, an executor that stops
+        sending heartbeats raises ExecutorLost. `on_status(execute_status)` is called for
+        each progress message (from the calling thread, in order)."""
+        r = quadgrasp.execute_request()
+        r.request_id = request_id or self.new_request_id()
+        r.object_id = object_id
+        r.uri = uri
+        if vertices is not None:
+            r.mesh = mesh_data(vertices, triangles)
+        r.units = UNITS[units] if isinstance(units, str) else int(units)
+        r.scale = float(scale)
+        r.mass_kg = float(mass_kg)
+        r.density_kg_m3 = float(density)
+        r.friction = float(friction)
+        if placement is not None:
+            pos, quat = placement
+            r.placement_position_m = [float(x) for x in pos]
+            r.placement_quaternion = [float(x) for x in quat]
+        if settings_msg is not None:
+            r.settings = settings_msg
+        r.candidate = candidate
+        r.lift_height_m = float(lift_height_m)
+        r.hold_time_s = float(hold_time_s)
+        r.grip_force_n = float(grip_force_n)
+        r.disturb_kind = DISTURB[disturb] if isinstance(disturb, str) else int(disturb)
+        r.disturb_rate = float(disturb_rate)
+        r.disturb_max = float(disturb_max)
+        r.slip_limit_mm = float(slip_limit_mm)
+        r.slip_limit_deg = float(slip_limit_deg)
+        r.max_sim_time_s = float(max_sim_time_s)
+        r.seed = int(seed)
+        flags = 0
+        for p in snapshot_phases:
+            flags |= 1 << (PHASES.index(p) if isinstance(p, str) else int(p))
+        r.snapshot_flags = flags
+        r.snapshot_width, r.snapshot_height = (int(x) for x in snapshot_size)
+        r.arm_state_rate_hz = float(arm_state_rate_hz)
+        trial = Trial(r.request_id)
+        seen = [0]
+
+        def acked():
+            # Called with the lock held: progress callbacks, and the executor's liveness.
+            while seen[0] < len(trial.statuses):
+                if on_status is not None:
+                    on_status(trial.statuses[seen[0]])
+                seen[0] += 1
+            if not trial.statuses:
+                return False
+            hb = self.heartbeats.get(trial.responder)
+            if hb is not None:
+                t, beat = hb
+                if time.monotonic() - t > 3 * max(beat.period_s, 0.05) + 1.0:
+                    raise ExecutorLost(f"execute {object_id}: executor {trial.responder} stopped "
+                                       f"sending heartbeats during request {r.request_id}")
+            return True
+
+        with self._lock:
+            self._trials[r.request_id] = trial
+            if keep_arm_states:
+                self._keep_arm.add(r.request_id)
+        try:
+            trial.result = self.request("QG_EXECUTE_REQUEST", r, timeout,
+                                        f"execute {object_id} #{candidate.candidate_id}",
+                                        check=False, acked=acked)
+            # Stream messages published before the result may still be in the receive queue.
+            time.sleep(0.05)
+            with self._lock:
+                acked_tail = list(trial.statuses[seen[0]:])
+            if on_status is not None:
+                for st in acked_tail:
+                    on_status(st)
+        finally:
+            with self._lock:
+                self._trials.pop(r.request_id, None)
+                self._keep_arm.discard(r.request_id)
+        trial.responder = trial.result.responder
+        if check and trial.result.status != quadgrasp.status.OK:
+            raise BusError(f"execute {object_id} #{candidate.candidate_id}", trial.result)
+        return trial
+
     # -- who is there
-    def planners(self, max_age_s=None):
-        """instance_id -> latest heartbeat of the planners heard within 3 periods."""
+    def live(self, role, max_age_s=None):
+        """instance_id -> latest heartbeat of the processes of `role` ("planner", "sim",
+        "driver", ...) heard within 3 periods."""
         now = time.monotonic()
         with self._lock:
             out = {}
             for iid, (t, hb) in self.heartbeats.items():
                 age = max_age_s if max_age_s is not None else 3 * max(hb.period_s, 0.05)
-                if hb.role == "planner" and now - t <= age:
+                if hb.role == role and now - t <= age:
                     out[iid] = hb
             return out
 
-    def wait_for_planner(self, timeout=10.0, instance_id=None):
-        """The first planner heartbeat (of instance_id, when given) heard within timeout."""
+    def planners(self, max_age_s=None):
+        """instance_id -> latest heartbeat of the planners heard within 3 periods."""
+        return self.live("planner", max_age_s)
+
+    def executors(self, max_age_s=None):
+        """instance_id -> latest heartbeat of the executors (roles "sim" and "driver")."""
+        out = self.live("sim", max_age_s)
+        out.update(self.live("driver", max_age_s))
+        return out
+
+    def wait_for(self, roles, timeout=10.0, instance_id=None):
+        """The first heartbeat of a process with a role in `roles` (of instance_id, when
+        given) heard within timeout; one speaking other message types raises."""
+        roles = (roles,) if isinstance(roles, str) else tuple(roles)
         deadline = time.monotonic() + timeout
         with self._lock:
             while True:
                 for iid, (_t, hb) in self.heartbeats.items():
-                    if hb.role == "planner" and (instance_id is None or iid == instance_id):
+                    if hb.role in roles and (instance_id is None or iid == instance_id):
                         if hb.types_hash != qgbus.types_hash():
-                            raise RuntimeError(f"planner {iid} speaks other message types "
+                            raise RuntimeError(f"{hb.role} {iid} speaks other message types "
                                                f"(types_hash {hb.types_hash:#x})")
                         return hb
                 left = deadline - time.monotonic()
                 if left <= 0:
-                    raise BusTimeout(f"no planner heartbeat within {timeout:g} s on {self.url or 'the default bus'}")
+                    raise BusTimeout(f"no {' or '.join(roles)} heartbeat within {timeout:g} s on "
+                                     f"{self.url or 'the default bus'}")
                 self._lock.wait(left)
+
+    def wait_for_planner(self, timeout=10.0, instance_id=None):
+        """The first planner heartbeat (of instance_id, when given) heard within timeout."""
+        return self.wait_for("planner", timeout, instance_id)
+
+    def wait_for_executor(self, timeout=10.0, instance_id=None):
+        """The first executor heartbeat (role "sim" or "driver") heard within timeout."""
+        return self.wait_for(("sim", "driver"), timeout, instance_id)
+
+
+BusClient = PlannerClient
 
 

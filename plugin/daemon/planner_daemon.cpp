@@ -11,10 +11,9 @@
 
 #include <lcm/lcm-cpp.hpp>
 #include <qgbus.hpp>
+#include <qgbus_process.hpp>
 
 #include <dlfcn.h>
-#include <ifaddrs.h>
-#include <net/if.h>
 #include <unistd.h>
 
 #include <atomic>
@@ -47,10 +46,9 @@ using S = quadgrasp::status;
 std::atomic<bool> g_stop{false};
 void on_signal(int) { g_stop = true; }
 
-int64_t now_us() {
-  return std::chrono::duration_cast<std::chrono::microseconds>(
-             std::chrono::system_clock::now().time_since_epoch()).count();
-}
+using qgbus::now_us;
+using qgbus::encode;
+using qgbus::content_hash;
 
 [[noreturn]] void usage_error(const std::string& what) {
   std::cerr << "quadgrasp_planner: " << what << "\n(run quadgrasp_planner --help for the options)\n";
@@ -93,34 +91,6 @@ std::string json_escape(const std::string& s) {
     else o += c;
   }
   return o;
-}
-
-/// Interfaces of this network namespace other than lo (multicast would leave the host).
-std::vector<std::string> outside_interfaces() {
-  std::vector<std::string> out;
-  ifaddrs* ifa = nullptr;
-  if (getifaddrs(&ifa) != 0) return out;
-  std::set<std::string> names;
-  for (ifaddrs* p = ifa; p; p = p->ifa_next)
-    if (p->ifa_name && std::strcmp(p->ifa_name, "lo") != 0) names.insert(p->ifa_name);
-  freeifaddrs(ifa);
-  // getifaddrs lists interfaces with addresses; /proc/self/net/dev lists all.
-  if (FILE* f = std::fopen("/proc/self/net/dev", "r")) {
-    char line[512];
-    int n = 0;
-    while (std::fgets(line, sizeof line, f)) {
-      if (++n <= 2) continue;
-      std::string l(line);
-      const auto colon = l.find(':');
-      if (colon == std::string::npos) continue;
-      std::string name = l.substr(0, colon);
-      name.erase(0, name.find_first_not_of(' '));
-      if (name != "lo") names.insert(name);
-    }
-    std::fclose(f);
-  }
-  out.assign(names.begin(), names.end());
-  return out;
 }
 
 struct Plugin {
@@ -177,20 +147,6 @@ struct Seen {
   std::vector<uint8_t> reply;
   int repeats = 0;
 };
-
-/// Content hash of a request, ignoring its utime (a retry may carry a new one).
-std::size_t content_hash(const std::vector<uint8_t>& b) {
-  std::string s(reinterpret_cast<const char*>(b.data()), b.size());
-  if (s.size() >= 16) s.replace(8, 8, 8, '\0');
-  return std::hash<std::string>{}(s);
-}
-
-template <class Rep>
-std::vector<uint8_t> encode(const Rep& r) {
-  std::vector<uint8_t> out(static_cast<std::size_t>(r.getEncodedSize()));
-  r.encode(out.data(), 0, static_cast<int>(out.size()));
-  return out;
-}
 
 /// An error reply of the reply type of `kind`, built by the daemon itself.
 std::vector<uint8_t> error_reply(Kind kind, const std::string& request_id, const std::string& sender,
@@ -606,17 +562,9 @@ int main(int argc, char** argv) {
     if (const char* s = std::getenv("QG_CHANNEL_SUFFIX")) o.suffix = s;
   if (!qgbus::is_upper_snake(o.prefix) || !qgbus::is_upper_snake(o.suffix))
     usage_error("channel prefix/suffix must be UPPER_SNAKE ([A-Z0-9_])");
-  const bool udpm = o.url.empty() || o.url.rfind("udpm://", 0) == 0;
-  if (udpm && !allow_network) {
-    const auto ifs = outside_interfaces();
-    if (!ifs.empty()) {
-      std::string names;
-      for (const auto& n : ifs) names += (names.empty() ? "" : ", ") + n;
-      usage_error("refusing UDP multicast (" + (o.url.empty() ? std::string("LCM's default URL") : o.url) +
-                  ") in a network namespace with interfaces besides lo (" + names +
-                  "): run inside scripts/privbus, use --lcm-url memq:// or file://, or pass --allow-network "
-                  "on a robot's own network");
-    }
+  if (!allow_network) {
+    const std::string refusal = qgbus::multicast_refusal(o.url, "--allow-network");
+    if (!refusal.empty()) usage_error(refusal);
   }
 
   Plugin plugin;

@@ -39,17 +39,7 @@ std::string num(double v, int precision = 6) {
 }
 
 /// A request that cannot be served: status code + message, turned into the error reply.
-struct Refusal {
-  int8_t status;
-  std::string message;
-};
-
-bool valid_object_id(const std::string& id) {
-  if (id.empty() || id.size() > 64) return false;
-  for (char c : id)
-    if (!(std::isalnum(static_cast<unsigned char>(c)) || c == '_' || c == '.' || c == '-')) return false;
-  return true;
-}
+using Refusal = RequestError;
 
 void check_object_id(const std::string& id) {
   if (!valid_object_id(id))
@@ -353,8 +343,6 @@ struct PlannerService::Impl {
     while (plan_cache.size() > config.plan_cache) plan_cache.pop_back();
   }
 
-  Mesh mesh_of(const quadgrasp::object_load& r, std::vector<std::string>& warnings, double& total_scale,
-               int8_t& units_used);
 };
 
 PlannerService::PlannerService(ServiceConfig config) : impl_(std::make_unique<Impl>()) {
@@ -375,8 +363,16 @@ PlannerService::~PlannerService() = default;
 const ServiceConfig& PlannerService::config() const { return impl_->config; }
 std::size_t PlannerService::objects_loaded() const { return impl_->objects.size(); }
 
-Mesh PlannerService::Impl::mesh_of(const quadgrasp::object_load& r, std::vector<std::string>& warnings,
-                                   double& total_scale, int8_t& units_used) {
+bool valid_object_id(const std::string& id) {
+  if (id.empty() || id.size() > 64) return false;
+  for (char c : id)
+    if (!(std::isalnum(static_cast<unsigned char>(c)) || c == '_' || c == '.' || c == '-')) return false;
+  return true;
+}
+
+MessageMesh mesh_from_message(const MeshSource& r, const std::vector<std::string>& model_roots,
+                              std::size_t max_triangles) {
+  MessageMesh out;
   if (!std::isfinite(r.scale) || r.scale < 0)
     throw Refusal{Status::ERROR_BAD_REQUEST, "scale must be positive and finite (0 = 1), got " + num(r.scale)};
   const double user_scale = r.scale == 0 ? 1.0 : r.scale;
@@ -384,14 +380,14 @@ Mesh PlannerService::Impl::mesh_of(const quadgrasp::object_load& r, std::vector<
     throw Refusal{Status::ERROR_BAD_REQUEST, "units must be one of UNITS_AUTO..UNITS_INCH (0..4), got " +
                                                  std::to_string(r.units)};
   MeshLoadOptions lo;
-  lo.max_triangles = config.max_triangles;
+  lo.max_triangles = max_triangles;
   lo.scale = user_scale * (r.units == quadgrasp::object_load::UNITS_AUTO ? 1.0 : units_factor(r.units));
 
   auto build = [&](const MeshLoadOptions& o) -> Mesh {
     if (!r.uri.empty()) {
       std::string path;
       try {
-        path = resolve_model_uri(r.uri, config.model_roots);
+        path = resolve_model_uri(r.uri, model_roots);
       } catch (const UriError& e) {
         throw Refusal{static_cast<int8_t>(e.status()), e.what()};
       }
@@ -401,15 +397,16 @@ Mesh PlannerService::Impl::mesh_of(const quadgrasp::object_load& r, std::vector<
         throw Refusal{Status::ERROR_TOO_LARGE, "mesh file \"" + r.uri + "\" is over 1 GiB"};
       return load_mesh(path, o);
     }
-    const quadgrasp::mesh_data& m = r.mesh;
+    static const quadgrasp::mesh_data kNoMesh{};
+    const quadgrasp::mesh_data& m = r.mesh ? *r.mesh : kNoMesh;
     if (m.num_vertices <= 0 || m.num_triangles <= 0)
       throw Refusal{Status::ERROR_MESH, "the object has neither a uri nor an inline mesh (empty mesh: " +
                                             std::to_string(m.num_vertices) + " vertices, " +
                                             std::to_string(m.num_triangles) + " triangles)"};
-    if (static_cast<std::size_t>(m.num_triangles) > config.max_triangles)
+    if (static_cast<std::size_t>(m.num_triangles) > max_triangles)
       throw Refusal{Status::ERROR_TOO_LARGE, "inline mesh has " + std::to_string(m.num_triangles) +
                                                  " triangles, more than this planner's limit of " +
-                                                 std::to_string(config.max_triangles) +
+                                                 std::to_string(max_triangles) +
                                                  " (send it by uri, or simplify it)"};
     if (static_cast<long long>(m.num_coords) != 3LL * m.num_vertices)
       throw Refusal{Status::ERROR_BAD_REQUEST, "mesh.num_coords (" + std::to_string(m.num_coords) +
@@ -438,6 +435,9 @@ Mesh PlannerService::Impl::mesh_of(const quadgrasp::object_load& r, std::vector<
   };
 
   Mesh mesh = build(lo);
+  double& total_scale = out.total_scale;
+  int8_t& units_used = out.units_used;
+  std::vector<std::string>& warnings = out.warnings;
   total_scale = lo.scale;
   units_used = r.units == quadgrasp::object_load::UNITS_AUTO ? quadgrasp::object_load::UNITS_M : r.units;
   if (r.units == quadgrasp::object_load::UNITS_AUTO && mesh.report.suggested_scale != 1.0) {
@@ -455,7 +455,8 @@ Mesh PlannerService::Impl::mesh_of(const quadgrasp::object_load& r, std::vector<
   if (!(diag >= 0.005 && diag <= 3.0))
     throw Refusal{Status::ERROR_MESH, "absurd size after units and scale: bounding-box diagonal " + num(diag) +
                                           " m (a graspable object is 0.005..3 m; set units or scale)"};
-  return mesh;
+  out.mesh = std::move(mesh);
+  return out;
 }
 
 quadgrasp::object_status PlannerService::load(const quadgrasp::object_load& r) {
@@ -482,10 +483,12 @@ quadgrasp::object_status PlannerService::load(const quadgrasp::object_load& r) {
       throw Refusal{Status::ERROR_BAD_REQUEST, "density_kg_m3 must be in [0, 1e5] (0 = 1000), got " + num(r.density_kg_m3)};
     if (!std::isfinite(r.friction) || r.friction < 0 || r.friction > 5)
       throw Refusal{Status::ERROR_BAD_REQUEST, "friction must be in [0, 5] (0 = 0.5), got " + num(r.friction)};
-    std::vector<std::string> warnings;
-    double total_scale = 1.0;
-    int8_t units = quadgrasp::object_load::UNITS_M;
-    Mesh mesh = impl_->mesh_of(r, warnings, total_scale, units);
+    MessageMesh got = mesh_from_message(MeshSource{r.uri, &r.mesh, r.scale, r.units}, impl_->config.model_roots,
+                                        impl_->config.max_triangles);
+    std::vector<std::string> warnings = std::move(got.warnings);
+    const double total_scale = got.total_scale;
+    const int8_t units = got.units_used;
+    Mesh mesh = std::move(got.mesh);
     for (const std::string& w : mesh.report.warnings) warnings.push_back(w);
     const std::string hash = mesh_hash(mesh);
 

@@ -12,7 +12,9 @@
 #include "mesh/mesh.hpp"
 #include "planner/planner.hpp"
 
+#include <quadgrasp/grasp_candidate.hpp>
 #include <quadgrasp/grasp_plan.hpp>
+#include <quadgrasp/mesh_data.hpp>
 #include <quadgrasp/object_load.hpp>
 #include <quadgrasp/object_status.hpp>
 #include <quadgrasp/plan_request.hpp>
@@ -73,6 +75,38 @@ class UriError : public std::runtime_error {
   int status_;
 };
 std::string resolve_model_uri(const std::string& uri, const std::vector<std::string>& roots);
+
+/// A request (or a field of one) that cannot be served: a bus status code (status.ERROR_*) and
+/// a message naming what was wrong. The services turn it into their error reply.
+class RequestError : public std::runtime_error {
+ public:
+  RequestError(int8_t code, const std::string& what) : std::runtime_error(what), status(code), message(what) {}
+  int8_t status;
+  std::string message;
+};
+
+/// 1..64 characters of [A-Za-z0-9_.-] (object ids on the bus).
+bool valid_object_id(const std::string& id);
+
+/// Where a request's mesh comes from: a uri inside the model roots, else the inline mesh; scale
+/// after the unit conversion (0 = 1); units = object_load.UNITS_* (AUTO guesses from the size).
+struct MeshSource {
+  std::string uri;
+  const quadgrasp::mesh_data* mesh = nullptr;
+  double scale = 0.0;
+  int8_t units = 0;
+};
+struct MessageMesh {
+  Mesh mesh;
+  double total_scale = 1.0;       // factor applied to the coordinates
+  int8_t units_used = 0;          // object_load.UNITS_* the coordinates were read in
+  std::vector<std::string> warnings;
+};
+/// The mesh of an object_load / execute_request: resolved, loaded or copied from the message,
+/// converted to metres and validated (indices, finite coordinates, triangle limit, a size of
+/// 0.005..3 m). Throws RequestError with the status and a message (a bad uri: the UriError's).
+MessageMesh mesh_from_message(const MeshSource& source, const std::vector<std::string>& model_roots,
+                              std::size_t max_triangles);
 
 /// planner_settings (zero = default) over the defaults -> PlannerSettings, validated.
 /// Throws PlanError naming the field.

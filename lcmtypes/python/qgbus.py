@@ -113,6 +113,30 @@ def decode(cls, data):
     return msg
 
 
+def read_request_prefix(data):
+    """The common prefix of every request (utime, request_id, sender, target) read from raw
+    bytes without trusting the rest, as qgbus::read_request_prefix in C++: a responder that
+    cannot decode a request can still echo request_id and sender in its error reply. Returns
+    a dict with what could be read (request_id and sender at least), or None."""
+    data = bytes(data)
+    if len(data) < 16:
+        return None
+    out = {"fingerprint": struct.unpack(">Q", data[:8])[0], "utime": struct.unpack(">q", data[8:16])[0]}
+    pos = 16
+    for field in ("request_id", "sender", "target"):
+        if pos + 4 > len(data):
+            break
+        n = struct.unpack(">I", data[pos:pos + 4])[0]
+        if n < 1 or n > 4096 or pos + 4 + n > len(data) or data[pos + 4 + n - 1] != 0:
+            break
+        try:
+            out[field] = data[pos + 4:pos + 4 + n - 1].decode("utf-8")
+        except UnicodeDecodeError:
+            break
+        pos += 4 + n
+    return out if "sender" in out else None
+
+
 def fingerprint(cls):
     """The type's 64-bit fingerprint as an unsigned int."""
     return struct.unpack(">Q", cls._get_packed_fingerprint())[0]

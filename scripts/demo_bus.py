@@ -9,7 +9,7 @@ constriction grasps on the simulator (lift, hold 1 s, then a torque about the gr
 ramped until slip), walking down the ranking past candidates the arm cannot reach or that
 collide on the way in (at most 4 tries per kind). Writes into --out: <name>_sheet.png,
 <name>_<convex|constriction>_trial.png (the trial at the pre-grasp pose, grasped, lifted and
-after the disturbance), plans.json (per object the best grasps, the counts and the trials),
+after the disturbance, or where it failed), plans.json (per object the best grasps, the counts and the trials),
 bus.lcmlog (every message of the run), planner.log, sim.log; prints a table.
 
 usage: demo_bus.py --planner EXE --sim EXE --out DIR [--objects a,b,...]
@@ -47,7 +47,7 @@ def describe(c):
             "stability_index_mm": c.stability_index * 1e3, "position_m": list(c.position_m)}
 
 
-TRIAL_PHASES = ("APPROACH", "LIFT", "HOLD", "DONE")
+TRIAL_PHASES = ("APPROACH", "LIFT", "HOLD", "DONE", "FAILED")
 
 
 def strip(snapshots, path):

@@ -71,7 +71,26 @@ set_tests_properties(planner_bus PROPERTIES
   ENVIRONMENT "PYTHONPATH=${QG_LCMTYPES_PYTHON_DIR}:${PROJECT_SOURCE_DIR}/orchestrator;PYTHONDONTWRITEBYTECODE=1;QG_SOURCE_DIR=${PROJECT_SOURCE_DIR};QG_PLANNER=$<TARGET_FILE:quadgrasp_planner>;QG_FAKE_PLUGIN_V99=$<TARGET_FILE:qg_fake_plugin_v99>;QG_FAKE_PLUGIN_NONE=$<TARGET_FILE:qg_fake_plugin_none>"
   TIMEOUT 300)
 
+# The simulator daemon on the private bus: a planned grasp executed through the Python client
+# (phases, arm_state stream, snapshots), determinism, hostile input, queue/refusal, repeats and
+# duplicates, kill -9 and restart, SIGTERM with a queue, the multicast guard.
+add_test(NAME sim_bus
+  COMMAND "${PROJECT_SOURCE_DIR}/scripts/privbus" --
+          ${_qg_pytest} "${CMAKE_CURRENT_SOURCE_DIR}/python/test_sim_bus.py")
+set_tests_properties(sim_bus PROPERTIES
+  ENVIRONMENT "PYTHONPATH=${QG_LCMTYPES_PYTHON_DIR}:${PROJECT_SOURCE_DIR}/orchestrator;PYTHONDONTWRITEBYTECODE=1;QG_SOURCE_DIR=${PROJECT_SOURCE_DIR};QG_PLANNER=$<TARGET_FILE:quadgrasp_planner>;QG_SIM=$<TARGET_FILE:quadgrasp_sim_daemon>"
+  TIMEOUT 300)
+
 # `cmake --install` gives a package: a tiny consumer project builds against the install tree.
 add_test(NAME install_consumer
   COMMAND "${CMAKE_CURRENT_SOURCE_DIR}/consumer/run_consumer_test.sh" "${PROJECT_BINARY_DIR}")
 set_tests_properties(install_consumer PROPERTIES TIMEOUT 600)
+
+# The executor contract (docs/executor.md) against the simulator and a fake driver: the same
+# client code and assertions pass with either (the swap point for real drivers).
+add_test(NAME executor_contract
+  COMMAND "${PROJECT_SOURCE_DIR}/scripts/privbus" --
+          ${_qg_pytest} "${CMAKE_CURRENT_SOURCE_DIR}/python/test_executor_contract.py")
+set_tests_properties(executor_contract PROPERTIES
+  ENVIRONMENT "PYTHONPATH=${QG_LCMTYPES_PYTHON_DIR}:${PROJECT_SOURCE_DIR}/orchestrator;PYTHONDONTWRITEBYTECODE=1;QG_SIM=$<TARGET_FILE:quadgrasp_sim_daemon>"
+  TIMEOUT 300)

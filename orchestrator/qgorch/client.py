@@ -72,6 +72,7 @@ class Trial:
         self.snapshots = []
         self.arm_states = []
         self.responder = ""
+        self.last_heard = time.monotonic()  # last status / arm state / snapshot of it
 
     @property
     def phases(self):
@@ -173,6 +174,7 @@ class PlannerClient:
                 trial = self._trials.get(msg.request_id) if msg.sender == self.sender else None
                 if trial is not None and cls is quadgrasp.snapshot:
                     trial.snapshots.append(msg)  # a trial picture, not a reply
+                    trial.last_heard = time.monotonic()
                     self._lock.notify_all()
                 elif msg.sender == self.sender and msg.request_id in self._waiting \
                         and msg.request_id not in self._replies:
@@ -191,7 +193,10 @@ class PlannerClient:
                 return
             with self._lock:
                 trial = self._trials.get(msg.request_id) if msg.sender == self.sender else None
-                if trial is None or (kind == "arm_states" and msg.request_id not in self._keep_arm):
+                if trial is None:
+                    return
+                trial.last_heard = time.monotonic()
+                if kind == "arm_states" and msg.request_id not in self._keep_arm:
                     return
                 getattr(trial, kind).append(msg)
                 trial.responder = msg.responder
@@ -229,8 +234,9 @@ class PlannerClient:
     def request(self, base_channel, msg, timeout, what, check=True, acked=None):
         """Publish `msg` (its request_id, sender, target set here when empty) and wait for the
         reply with its request_id, re-sending the same bytes every resend_s. With `acked` (a
-        function of no arguments), re-sending stops once it returns a true value (the
-        responder has the request and says so), and it may raise to end the wait early."""
+        function of no arguments), re-sending slows down (every 5 resend_s) once it returns a
+        true value (the responder has the request and says so), and it may raise to end the
+        wait early."""
         if not msg.request_id:
             msg.request_id = self.new_request_id()
         if not msg.sender:
@@ -251,10 +257,12 @@ class PlannerClient:
             while True:
                 with self._lock:
                     quiet = sent and acked is not None and acked()
-                if not quiet:
-                    self.lc.publish(self.channel(base_channel), data)
-                    sent = True
-                next_send = min(deadline, time.monotonic() + self.resend_s)
+                # Acknowledged: re-send only now and then, to fetch the stored reply again if
+                # it was lost (a responder answers a repeat of a finished request from it).
+                self.lc.publish(self.channel(base_channel), data)
+                sent = True
+                next_send = min(deadline, time.monotonic() + (max(5.0, 5 * self.resend_s) if quiet
+                                                              else self.resend_s))
                 with self._lock:
                     while rid not in self._replies and time.monotonic() < next_send:
                         self._lock.wait(max(0.0, min(0.5, next_send - time.monotonic())))
@@ -383,11 +391,16 @@ class PlannerClient:
             if not trial.statuses:
                 return False
             hb = self.heartbeats.get(trial.responder)
+            now = time.monotonic()
             if hb is not None:
                 t, beat = hb
-                if time.monotonic() - t > 3 * max(beat.period_s, 0.05) + 1.0:
-                    raise ExecutorLost(f"execute {object_id}: executor {trial.responder} stopped "
-                                       f"sending heartbeats during request {r.request_id}")
+                silent, limit = now - max(t, trial.last_heard), 3 * max(beat.period_s, 0.05) + 1.0
+            else:  # no heartbeat heard from it yet: its own messages are all there is
+                silent, limit = now - trial.last_heard, 10.0
+            if silent > limit:
+                raise ExecutorLost(f"execute {object_id}: executor {trial.responder} went silent "
+                                   f"for {silent:.1f} s (no heartbeat, no message) during request "
+                                   f"{r.request_id}")
             return True
 
         with self._lock:

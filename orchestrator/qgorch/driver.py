@@ -237,18 +237,21 @@ class ExecutorServer:
                     stored.utime = _now_us()
                     self.lc.publish(self._ch("QG_TRIAL_RESULT"), stored.encode())
                     return
-            elif len(self._queue) + (1 if self._busy else 0) >= self.queue_limit:
-                running = self._current
-                seen = "busy"
             else:
-                self._seen[key] = [h, False, b""]
-                position = len(self._queue) + 1
-                msg = (f"queued: position {position} behind the running request \"{self._current}\""
-                       if self._busy else "accepted: starting now")
-                self._queue.append((key, req))
-                self._lock.notify_all()
-                self._status(req, ES.QUEUED, S.OK, msg)
-                return
+                pending = len(self._queue) + (1 if self._busy else 0)
+                # The request ahead of all others: the running one, or (the worker has not taken
+                # it yet) the head of the queue.
+                running = self._current if self._busy else (self._queue[0][1].request_id if self._queue else "")
+                if pending >= self.queue_limit:
+                    seen = "busy"
+                else:
+                    self._seen[key] = [h, False, b""]
+                    msg = (f"queued: position {pending} behind the running request \"{running}\""
+                           if pending else "accepted: starting now")
+                    self._queue.append((key, req))
+                    self._lock.notify_all()
+                    self._status(req, ES.QUEUED, S.OK, msg)
+                    return
         if seen == "busy":
             self._refuse(req, S.ERROR_BUSY, f"refused, not queued: the {self.role} is running request "
                          f"\"{running}\" (queue limit {self.queue_limit}); retry later")

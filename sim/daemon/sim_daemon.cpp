@@ -243,8 +243,10 @@ class Daemon {
       return;
     }
     const std::size_t pending = queue_.size() + (busy_ ? 1 : 0);
+    // The request ahead of all others: the running one, or (the worker has not taken it yet)
+    // the head of the queue, which starts next.
+    const std::string running = busy_ ? current_ : queue_.empty() ? std::string() : queue_.front().request.request_id;
     if (pending >= o_.queue) {
-      const std::string running = current_;
       lk.unlock();
       return refuse(S::ERROR_BUSY, "refused, not queued: the simulator is running request \"" + running + "\" with " +
                                        std::to_string(pending - 1) + " queued (queue limit " +
@@ -258,9 +260,9 @@ class Daemon {
       if (old != seen_.end()) seen_.erase(old);
       seen_order_.pop_front();
     }
-    std::string msg = busy_ ? "queued: position " + std::to_string(queue_.size() + 1) + " behind the running request \"" +
-                                  current_ + "\""
-                            : "accepted: starting now";
+    std::string msg = pending > 0 ? "queued: position " + std::to_string(pending) + " behind the running request \"" +
+                                        running + "\""
+                                  : "accepted: starting now";
     const quadgrasp::execute_request req = j.request;
     queue_.push_back(std::move(j));
     lk.unlock();

@@ -12,7 +12,9 @@
 #include <algorithm>
 #include <chrono>
 #include <cmath>
+#include <filesystem>
 #include <list>
+#include <set>
 #include <sstream>
 
 namespace quadgrasp::sim {
@@ -124,7 +126,25 @@ std::shared_ptr<const Mesh> SimExecutor::Impl::object_of(const execute_request& 
     how = "mesh kept from an earlier request";
     return m;
   }
-  // A uri is cached under the uri (and the id); an inline mesh only under its id.
+  // A uri's mesh is kept under the resolved file (with its size, time and the scale and units)
+  // and the id; an inline mesh only under its id.
+  std::string file_key;
+  if (!r.uri.empty()) {
+    const std::string path = resolve_model_uri(r.uri, config.model_roots);  // UriError: refused
+    std::error_code ec;
+    const auto size = std::filesystem::file_size(path, ec);
+    const auto time = std::filesystem::last_write_time(path, ec);
+    if (!ec) {
+      file_key = "file:" + path + "|" + std::to_string(size) + "|" +
+                 std::to_string(time.time_since_epoch().count()) + "|" + num(r.scale, 17) + "|" +
+                 std::to_string(r.units);
+      if (auto m = find(file_key)) {
+        if (!r.object_id.empty()) put(r.object_id, m);
+        how = "mesh from " + r.uri + " (kept from an earlier request)";
+        return m;
+      }
+    }
+  }
   MessageMesh got = mesh_from_message(MeshSource{r.uri, &r.mesh, r.scale, r.units}, config.model_roots,
                                       config.max_triangles);
   if (!got.mesh.report.closed())
@@ -136,6 +156,7 @@ std::shared_ptr<const Mesh> SimExecutor::Impl::object_of(const execute_request& 
   auto mesh = std::make_shared<const Mesh>(std::move(got.mesh));
   how = r.uri.empty() ? "inline mesh" : "mesh from " + r.uri;
   if (!r.object_id.empty()) put(r.object_id, mesh);
+  if (!file_key.empty()) put(file_key, mesh);
   return mesh;
 }
 
@@ -144,7 +165,11 @@ SimExecutor::SimExecutor(ExecutorConfig config) : impl_(std::make_unique<Impl>()
 }
 SimExecutor::~SimExecutor() = default;
 const ExecutorConfig& SimExecutor::config() const { return impl_->config; }
-std::size_t SimExecutor::meshes_cached() const { return impl_->objects.size(); }
+std::size_t SimExecutor::meshes_cached() const {
+  std::set<const Mesh*> distinct;  // an entry per id and per file: count the meshes
+  for (const CachedObject& o : impl_->objects) distinct.insert(o.mesh.get());
+  return distinct.size();
+}
 
 quadgrasp::trial_result SimExecutor::error_result(const execute_request& r, int8_t status,
                                                   const std::string& message) const {

@@ -35,7 +35,7 @@ struct ExecutorConfig {
   std::string instance_id = "sim";        // `responder` of every reply
   std::vector<std::string> model_roots;   // folders a uri may resolve into (none: uris refused)
   std::size_t max_triangles = 300'000;    // largest mesh accepted
-  std::size_t max_objects = 16;           // meshes kept by object_id
+  std::size_t max_objects = 16;           // cache entries kept (one per object_id and per uri file)
   int max_image_side = 2048;              // snapshot_width/height limit, px
   PhysicsConfig physics = default_physics_config();
 };

@@ -94,3 +94,21 @@ add_test(NAME executor_contract
 set_tests_properties(executor_contract PROPERTIES
   ENVIRONMENT "PYTHONPATH=${QG_LCMTYPES_PYTHON_DIR}:${PROJECT_SOURCE_DIR}/orchestrator;PYTHONDONTWRITEBYTECODE=1;QG_SIM=$<TARGET_FILE:quadgrasp_sim_daemon>"
   TIMEOUT 300)
+
+# The orchestrator end to end on the private bus: the quadgrasp command with its own planner and
+# simulator (a two-object run, bad scripts, kill -9 of the simulator, --resume, the fake driver).
+add_test(NAME orchestrator
+  COMMAND "${PROJECT_SOURCE_DIR}/scripts/privbus" --
+          ${_qg_pytest} "${CMAKE_CURRENT_SOURCE_DIR}/python/test_orchestrator.py")
+set_tests_properties(orchestrator PROPERTIES
+  ENVIRONMENT "PYTHONPATH=${QG_LCMTYPES_PYTHON_DIR}:${PROJECT_SOURCE_DIR}/orchestrator;PYTHONDONTWRITEBYTECODE=1;QG_BUILD_DIR=${PROJECT_BINARY_DIR}"
+  TIMEOUT 600)
+
+# The run report (orchestrator/qgorch/report.py) on synthetic run folders: load_run (truncated
+# last line), report.html's links, the plots' Spearman rho, the paper check, the empty run, and a
+# headless Chromium screenshot of the page (/usr/bin/chromium, installed by scripts/setup).
+add_test(NAME orchestrator_report
+  COMMAND ${_qg_pytest} "${CMAKE_CURRENT_SOURCE_DIR}/python/test_report.py")
+set_tests_properties(orchestrator_report PROPERTIES
+  ENVIRONMENT "PYTHONPATH=${QG_LCMTYPES_PYTHON_DIR}:${PROJECT_SOURCE_DIR}/orchestrator;PYTHONDONTWRITEBYTECODE=1;QG_SOURCE_DIR=${PROJECT_SOURCE_DIR};MPLBACKEND=Agg"
+  TIMEOUT 300)

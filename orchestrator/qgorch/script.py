@@ -6,6 +6,7 @@ load_script(path) returns a Script or raises ScriptError listing every mistake f
 from __future__ import annotations
 
 import copy
+import difflib
 import json
 import math
 import os
@@ -154,7 +155,7 @@ class _Checker:
     def unknown(self, d, allowed, where):
         for k in d:
             if k not in allowed:
-                near = [a for a in allowed if a.split("_")[0] == k.split("_")[0]]
+                near = difflib.get_close_matches(str(k), list(allowed), n=1, cutoff=0.6)
                 hint = f" (did you mean {near[0]}?)" if near else f" (known: {', '.join(sorted(allowed))})"
                 self.note(f"{where}.{k}" if where else k, "unknown field" + hint)
 
@@ -304,7 +305,11 @@ def load_script(path, text=None):
             c.note(w, "must be a mapping (name, mesh, ...)")
             continue
         c.unknown(o, ("name", "mesh", "units", "scale", "mass_kg", "friction", "placement", "trial", "select"), w)
-        nm = o.get("name", o.get("mesh") if isinstance(o.get("mesh"), str) and o.get("mesh") in manifest else None)
+        default_name = None
+        if isinstance(o.get("mesh"), str) and o.get("mesh"):
+            default_name = o["mesh"] if o["mesh"] in manifest else \
+                re.sub(r"[^A-Za-z0-9_.-]", "_", os.path.splitext(os.path.basename(o["mesh"]))[0])[:64]
+        nm = o.get("name", default_name)
         if not isinstance(nm, str) or not _ID.match(nm):
             c.note(f"{w}.name", f"must be 1..64 characters of [A-Za-z0-9_.-], got {nm!r}")
             nm = f"object{i}"
@@ -366,5 +371,8 @@ def load_script(path, text=None):
         script.objects.append(ObjectSpec(nm, mesh_path, bundled, units, scale, mass, friction, placement,
                                          otrial, osel))
     if c.problems:
-        raise ScriptError(c.problems)
+        def line_of(p):
+            m = re.match(r"^[^:]*:(\d+):", p)
+            return int(m.group(1)) if m else 0
+        raise ScriptError(sorted(c.problems, key=line_of))
     return script

@@ -1,0 +1,239 @@
+"""The orchestrator end to end (CTest orchestrator, inside scripts/privbus): the `quadgrasp`
+command runs trial scripts with its own planner and simulator on the private bus.
+
+- a two-object trial: the run folder, its records and images;
+- bad trial scripts: every kind of mistake reported with file:line: field, all at once;
+- the simulator killed with -9 mid-trial: restarted, that trial failed with the reason, the
+  next one runs;
+- --resume after an interrupted run skips the finished trials;
+- the fake driver in place of the simulator.
+"""
+import json
+import os
+import signal
+import subprocess
+import sys
+import textwrap
+import threading
+import time
+
+import pytest
+
+REPO = os.path.abspath(os.path.join(os.path.dirname(__file__), "..", ".."))
+sys.path.insert(0, os.path.join(REPO, "orchestrator"))
+
+import qgbus  # noqa: E402
+from qgorch.client import PlannerClient  # noqa: E402
+from qgorch.script import ScriptError, load_script  # noqa: E402
+
+PY = sys.executable
+
+
+def quadgrasp(*args, timeout=600, **kw):
+    return subprocess.run([PY, "-m", "qgorch.cli", *args], capture_output=True, text=True, timeout=timeout,
+                          cwd=REPO, **kw)
+
+
+def records(run_dir, name="results.jsonl"):
+    with open(os.path.join(run_dir, name)) as f:
+        return [json.loads(line) for line in f if line.strip()]
+
+
+def write(tmp_path, name, text):
+    p = tmp_path / name
+    p.write_text(textwrap.dedent(text))
+    return str(p)
+
+
+@pytest.fixture(autouse=True)
+def private_bus():
+    if not qgbus.in_private_bus():
+        pytest.fail("run inside scripts/privbus (CTest orchestrator does)")
+
+
+def test_two_objects_make_a_complete_run_folder(tmp_path):
+    script = write(tmp_path, "two.yaml", """
+        name: two
+        trial: {grip_force_n: 10, hold_time_s: 0.5}
+        objects:
+          - mesh: duck
+          - mesh: pet_bottle_2
+        """)
+    run = str(tmp_path / "run")
+    p = quadgrasp("trial", script, "--run", run)
+    assert p.returncode == 0, p.stdout + p.stderr
+    res = records(run)
+    assert [r["key"] for r in res] == ["duck/best-convex/r0", "duck/best-constriction/r0",
+                                      "pet_bottle_2/best-convex/r0", "pet_bottle_2/best-constriction/r0"]
+    for r in res:
+        assert r["status"] == "OK", r
+        assert r["kind"] == ("constriction" if "constriction" in r["key"] else "convex")
+        assert r["held"] and r["torque_sustained_nm"] > 0 and r["stability_index_mm"] > 0
+        assert r["executor"].startswith("qg-sim-")
+        for phase in ("APPROACH", "LIFT", "HOLD", "DONE"):
+            assert os.path.isfile(os.path.join(run, r["images"][phase])), (r["key"], phase)
+    plans = records(run, "plans.jsonl")
+    assert [x["object"] for x in plans] == ["duck", "pet_bottle_2"]
+    assert all(os.path.isfile(os.path.join(run, x["sheet"])) for x in plans)
+    assert os.path.getsize(os.path.join(run, "bus.lcmlog")) > 10000
+    meta = json.load(open(os.path.join(run, "run.json")))
+    assert meta["finished"] and not meta["interrupted"]
+    assert os.path.isfile(os.path.join(run, "report.html"))
+    assert "4 trials" in p.stdout  # the summary table's last line
+    # The same folder again without --resume is refused (nothing is overwritten).
+    again = quadgrasp("trial", script, "--run", run)
+    assert again.returncode == 2 and "--resume" in again.stderr
+
+
+def test_bad_scripts_name_the_line_and_the_field(tmp_path):
+    script = write(tmp_path, "bad.yaml", """
+        name: "bad name!"
+        seed: 1.5
+        trial:
+          grip_force_n: lots
+          disturb: shake
+          snapshots: [LIFT, LANDED]
+          holdtime_s: 3
+        select:
+          - best: round
+          - top: 0
+        objects:
+          - mesh: duck
+            mass_kg: -1
+          - mesh: no/such/file.ply
+          - name: duck
+            mesh: tokkuri
+            placement: {position_m: [0.7, 0.0]}
+            units: furlong
+        """)
+    with pytest.raises(ScriptError) as e:
+        load_script(script)
+    msg = str(e.value)
+    expected = [
+        "bad.yaml:2: name: must be 1..64 characters",
+        "bad.yaml:3: seed: must be a whole number, got 1.5",
+        "bad.yaml:5: trial.grip_force_n: must be a number, got 'lots'",
+        "bad.yaml:6: trial.disturb: must be one of none, torque, tilt, force, got 'shake'",
+        "bad.yaml:7: trial.snapshots: must be a list of phases",
+        "bad.yaml:8: trial.holdtime_s: unknown field (did you mean hold_time_s?)",
+        "bad.yaml:10: select[0].best: must be one of",
+        "bad.yaml:11: select[1].top: must be in [1, 200], got 0",
+        "bad.yaml:14: objects[0].mass_kg: must be > 0, got -1",
+        "bad.yaml:15: objects[1].mesh: no such file",
+        "bad.yaml:16: objects[2].name: 'duck' is used twice",
+        "bad.yaml:18: objects[2].placement.position_m: must be three numbers",
+        "bad.yaml:19: objects[2].units: must be one of auto, m, mm, cm, inch, got 'furlong'",
+    ]
+    for x in expected:
+        assert x in msg, f"missing {x!r} in:\n{msg}"
+    assert f"{len(expected)} mistakes" in msg
+    # Not YAML at all, and not a mapping.
+    with pytest.raises(ScriptError, match=r"bad2.yaml:5: not valid YAML"):
+        load_script(write(tmp_path, "bad2.yaml", "name: x\nobjects:\n  - mesh: duck\n    mass_kg: 0.1\n   trial: 2\n"))
+    with pytest.raises(ScriptError, match="a trial script is a YAML mapping"):
+        load_script(write(tmp_path, "bad3.yaml", "- just\n- a list\n"))
+    with pytest.raises(ScriptError, match="objects: must be a non-empty list"):
+        load_script(write(tmp_path, "bad4.yaml", "name: x\n"))
+    # The command says the same and exits 2 before starting anything.
+    p = quadgrasp("trial", script, "--out", str(tmp_path / "runs"))
+    assert p.returncode == 2 and "bad.yaml:14: objects[0].mass_kg" in p.stderr
+    assert not (tmp_path / "runs").exists()
+
+
+def _watch_sim_and_kill(stop, state, run):
+    """Kill -9 the run's simulator when it is busy and one trial has finished."""
+    path = os.path.join(run, "results.jsonl")
+    with PlannerClient(resend_s=1.0) as c:
+        while not stop.is_set() and "killed" not in state:
+            done = len(records(run)) if os.path.exists(path) else 0
+            for _t, hb in list(c.heartbeats.values()):
+                if hb.role == "sim" and hb.busy and done == 1:
+                    os.kill(hb.pid, signal.SIGKILL)
+                    state["killed"] = hb.current_request_id
+                    break
+            time.sleep(0.02)
+
+
+def test_a_killed_simulator_is_restarted_and_the_run_goes_on(tmp_path):
+    script = write(tmp_path, "kill.yaml", """
+        name: kill
+        trial: {grip_force_n: 10, hold_time_s: 40, max_sim_time_s: 80, disturb: none}
+        select:
+          - best: constriction
+        objects:
+          - mesh: pet_bottle_2
+            trial: {repeats: 3}
+        """)
+    stop, state = threading.Event(), {}
+    run = str(tmp_path / "run")
+    th = threading.Thread(target=_watch_sim_and_kill, args=(stop, state, run), daemon=True)
+    th.start()
+    try:
+        p = quadgrasp("trial", script, "--run", run)
+    finally:
+        stop.set()
+        th.join(5)
+    assert "killed" in state, "the simulator was never seen busy twice"
+    res = records(run)
+    assert [r["key"] for r in res] == ["pet_bottle_2/best-constriction/r0", "pet_bottle_2/best-constriction/r1",
+                                      "pet_bottle_2/best-constriction/r2"], res
+    assert res[0]["status"] == "OK" and res[0]["held"]
+    assert res[1]["status"] == "ORCHESTRATOR_EXECUTOR_LOST" and not res[1]["held"], res[1]
+    assert "restarted" in res[1]["failure_message"]
+    assert res[2]["status"] == "OK" and res[2]["held"], res[2]
+    assert res[2]["executor"] == res[0]["executor"]  # the same instance id, a new process
+    meta = json.load(open(os.path.join(run, "run.json")))
+    assert any(e["role"] == "sim" and "restarted" in e["what"] for e in meta["events"]), meta["events"]
+    assert os.path.isfile(os.path.join(run, "logs", "sim.2.log"))
+    assert p.returncode == 0, p.stdout + p.stderr
+
+
+def test_resume_after_an_interrupted_run_skips_what_finished(tmp_path):
+    script = write(tmp_path, "res.yaml", """
+        name: res
+        trial: {grip_force_n: 10, hold_time_s: 0.5, disturb: none}
+        select:
+          - best: convex
+        objects:
+          - mesh: duck
+            trial: {repeats: 4}
+        """)
+    run = str(tmp_path / "run")
+    proc = subprocess.Popen([PY, "-m", "qgorch.cli", "trial", script, "--run", run], cwd=REPO,
+                            stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True)
+    path = os.path.join(run, "results.jsonl")
+    deadline = time.monotonic() + 120
+    while time.monotonic() < deadline and not (os.path.exists(path) and len(records(run)) >= 1):
+        time.sleep(0.05)
+    proc.send_signal(signal.SIGINT)
+    out, _ = proc.communicate(timeout=60)
+    first = records(run)
+    assert 1 <= len(first) < 4, out
+    assert proc.returncode != 0 and "--resume" in out, out
+    p = quadgrasp("trial", script, "--run", run, "--resume")
+    assert p.returncode == 0, p.stdout + p.stderr
+    res = records(run)
+    keys = [r["key"] for r in res]
+    assert sorted(keys) == [f"duck/best-convex/r{i}" for i in range(4)], keys
+    assert len(set(keys)) == 4
+    assert res[:len(first)] == first  # what finished before is kept as it was
+    assert p.stdout.count("done in an earlier run") == len(first)
+
+
+def test_the_fake_driver_replaces_the_simulator(tmp_path):
+    script = write(tmp_path, "fake.yaml", """
+        name: fake
+        trial: {grip_force_n: 10, hold_time_s: 1}
+        objects:
+          - mesh: tokkuri
+        """)
+    run = str(tmp_path / "run")
+    driver = f"{PY} {os.path.join(REPO, 'tests', 'python', 'fake_driver.py')} --heartbeat-period 0.2"
+    p = quadgrasp("trial", script, "--run", run, "--executor", driver)
+    assert p.returncode == 0, p.stdout + p.stderr
+    res = records(run)
+    assert len(res) == 2
+    for r in res:
+        assert r["status"] == "OK" and r["held"], r
+        assert "fake trial" in r["message"] and r["executor"].startswith("qg-sim-")
+        assert os.path.isfile(os.path.join(run, r["images"]["LIFT"]))

@@ -54,3 +54,4 @@ target_compile_options(quadgrasp_sim_daemon PRIVATE ${QG_WARNINGS})
 target_compile_definitions(quadgrasp_sim_daemon PRIVATE QG_VERSION_STRING="${PROJECT_VERSION}")
 set_target_properties(quadgrasp_sim_daemon PROPERTIES OUTPUT_NAME quadgrasp_sim
                       RUNTIME_OUTPUT_DIRECTORY ${PROJECT_BINARY_DIR}/sim)
+qg_sim_test(tilt_test)

@@ -174,6 +174,8 @@ class Trial {
   // Set-up.
   void validate();
   bool plan_paths(std::string* why);
+  double plan_tilt(const JointVector& q0, double max, std::vector<JointVector>* out, double* step_rad,
+                   std::string* why);
   bool line_path(const Eigen::Isometry3d& from, const Eigen::Isometry3d& to, const JointVector& q_from,
                  JointPath* out, std::string* why);
   void build_world();
@@ -322,10 +324,13 @@ void TrialSettings::validate() const {
   nonneg("hold_time_s", hold_time_s);
   nonneg("grip_force_n", grip_force_n);
   nonneg("pad_depth_m", pad_depth_m);
-  if (disturb == Disturbance::kTilt)
-    throw TrialError("settings.disturb: the wrist tilt disturbance is not implemented yet");
-  if (disturb != Disturbance::kNone) pos("disturb_rate", disturb_rate);
+  const int kind = static_cast<int>(disturb);
+  if (kind < 0 || kind > 3) throw TrialError("settings.disturb must be 0..3 (none, torque, tilt, force), got " + std::to_string(kind));
+  if (disturb == Disturbance::kTilt) nonneg("disturb_rate", disturb_rate);  // 0 = kTiltDefaultRate
+  else if (disturb != Disturbance::kNone) pos("disturb_rate", disturb_rate);
   nonneg("disturb_max", disturb_max);
+  if (disturb == Disturbance::kTilt && disturb_max > M_PI)
+    throw TrialError("settings.disturb_max: a tilt must be <= pi rad, got " + num(disturb_max));
   pos("slip_limit_mm", slip_limit_mm);
   pos("slip_limit_deg", slip_limit_deg);
   pos("slip_onset_mm", slip_onset_mm);
@@ -423,6 +428,43 @@ bool Trial::plan_paths(std::string* why) {
     path_lift_.duration = 0;
   }
   return true;
+}
+
+// The wrist tilt's joint path: G turned about its own x axis through its origin (G at q0 times a
+// rotation about x), a waypoint every kTiltWaypointRad up to max, each IK-solved from the
+// previous solution (like line_path). Returns the angle of the last waypoint reached (max, or
+// less with the reason in *why when the IK fails or a joint would jump).
+double Trial::plan_tilt(const JointVector& q0, double max, std::vector<JointVector>* out, double* step_rad,
+                        std::string* why) {
+  const Eigen::Isometry3d X_WG0 = joint_frames(req_.arm, q0)[kArmJoints] * X_FG_;
+  const int n = std::max(1, static_cast<int>(std::ceil(max / TrialSettings::kTiltWaypointRad - 1e-9)));
+  *step_rad = max > 0 ? max / n : 1.0;
+  out->assign(1, q0);
+  if (!(max > 0)) return 0.0;
+  JointVector prev = q0;
+  for (int k = 1; k <= n; ++k) {
+    const double a = *step_rad * k;
+    IkRequest ik;
+    ik.X_FT = X_FG_;
+    ik.X_WT = X_WG0 * Eigen::AngleAxisd(a, Eigen::Vector3d::UnitX());
+    ik.preferred = prev;
+    ik.solutions_to_compare = 1;
+    ik.seed = st_.seed;
+    const IkResult r = solve_ik(req_.arm, ik);
+    if (!r.ok) {
+      *why = "no IK solution at " + num(a, 3) + " rad: " + r.reason;
+      return *step_rad * (k - 1);
+    }
+    const double jump = (r.q - prev).cwiseAbs().maxCoeff();
+    if (jump > cfg_.motion.max_joint_step_rad) {
+      *why = "no continuous joint path: a joint jumps " + num(jump, 3) + " rad between " +
+             num(*step_rad * (k - 1), 3) + " and " + num(a, 3) + " rad";
+      return *step_rad * (k - 1);
+    }
+    out->push_back(r.q);
+    prev = r.q;
+  }
+  return max;
 }
 
 void Trial::build_world() {
@@ -1028,19 +1070,59 @@ TrialResult Trial::run() {
       res_.torsion_capacity_nm = cap;
     }
     if (st_.disturb != Disturbance::kNone) {
+      const bool tilt = st_.disturb == Disturbance::kTilt;
+      const double rate = tilt && st_.disturb_rate == 0 ? TrialSettings::kTiltDefaultRate : st_.disturb_rate;
+      // The ramp's end: disturb_max (0 = none), for the tilt kTiltDefaultMax or where the arm's IK
+      // path ends.
+      double limit = tilt && st_.disturb_max == 0 ? TrialSettings::kTiltDefaultMax : st_.disturb_max;
+      std::vector<JointVector> tilt_q;
+      double tilt_step = 1.0;
+      if (tilt) {
+        std::string tilt_why;
+        const auto pt0 = std::chrono::steady_clock::now();
+        const double reached = plan_tilt(q_ref_, limit, &tilt_q, &tilt_step, &tilt_why);
+        res_.wall_path_s += std::chrono::duration<double>(std::chrono::steady_clock::now() - pt0).count();
+        if (reached < limit) {
+          res_.disturbance_note = "tilt limited to " + num(reached, 3) + " rad (of " + num(limit, 3) +
+                                  ") by the arm: " + tilt_why;
+          limit = reached;
+        }
+      }
+      res_.disturbance_limit = limit;
       enter(TrialPhase::kDisturb, st_.disturb == Disturbance::kTorque ? "torque ramp about the grasp axis"
-                                                                     : "downward pull ramp");
+                                  : tilt ? "wrist tilt about G's x axis, up to " + num(limit, 3) + " rad"
+                                         : "downward pull ramp");
       const Eigen::Isometry3d X_GO_d = X_WG().inverse() * X_WO();
       const Eigen::Vector3d p_O_d = X_GO_d.inverse().translation();  // at G's origin now
       const double t0 = t_;
+      const double Ta = TrialSettings::kTiltAccelTime;
       bool onset = false;
       double sustained = 0.0;
       while (true) {
-        const double value = st_.disturb_rate * (t_ - t0);
-        disturbance_ = st_.disturb_max > 0 ? std::min(value, st_.disturb_max) : value;
+        const double tau = t_ - t0;
+        // The tilt starts with a constant angular acceleration for Ta (the arm cannot jump to
+        // the rate); torque and force ramps start at once.
+        const double value = !tilt ? rate * tau : tau < Ta ? 0.5 * rate * tau * tau / Ta : rate * (tau - 0.5 * Ta);
+        const bool capped = (tilt || limit > 0) && value >= limit;
+        disturbance_ = capped ? limit : value;
         const Eigen::Isometry3d Xg = X_WG();
         if (st_.disturb == Disturbance::kTorque) object_torque_W_ = disturbance_ * Xg.linear().col(1);
-        else object_force_W_ = Eigen::Vector3d(0, 0, -disturbance_);
+        else if (st_.disturb == Disturbance::kForce) object_force_W_ = Eigen::Vector3d(0, 0, -disturbance_);
+        else {
+          // Along the precomputed joint path, linear between the 1-degree waypoints.
+          const int n = static_cast<int>(tilt_q.size()) - 1;
+          if (n < 1) {
+            q_ref_ = tilt_q.front();
+            qd_ref_.setZero();
+          } else {
+            const double x = disturbance_ / tilt_step;
+            const int k = std::clamp(static_cast<int>(std::floor(x)), 0, n - 1);
+            const double f = std::min(1.0, x - k);
+            const JointVector dq = tilt_q[k + 1] - tilt_q[k];
+            q_ref_ = tilt_q[k] + f * dq;
+            qd_ref_ = capped ? JointVector::Zero() : JointVector(dq * ((tau < Ta ? rate * tau / Ta : rate) / tilt_step));
+          }
+        }
         step();
         const Eigen::Isometry3d X_GO = X_WG().inverse() * X_WO();
         const double dmm = 1e3 * (X_GO * p_O_d).norm();
@@ -1052,12 +1134,13 @@ TrialResult Trial::run() {
           break;
         }
         if (check_drop_now()) break;
-        if (st_.disturb_max > 0 && value >= st_.disturb_max + st_.disturb_rate * 0.5) break;  // held 0.5 s at max
+        if ((tilt || limit > 0) && value >= limit + rate * 0.5) break;  // held 0.5 s at max
       }
       res_.max_disturbance_sustained = sustained;
       res_.disturbance_at_end = disturbance_;
       object_torque_W_.setZero();
       object_force_W_.setZero();
+      qd_ref_.setZero();
     }
     enter(TrialPhase::kDone, "done");
   } catch (const Abort& a) {
@@ -1078,10 +1161,14 @@ TrialResult Trial::run() {
   } else {
     m << (res_.held ? "held" : "not held") << ", " << res_.contact_count << " pad contacts, grip "
       << num(res_.grip_force_n, 4) << " N";
-    if (st_.disturb != Disturbance::kNone)
+    if (st_.disturb != Disturbance::kNone) {
       m << ", " << (res_.slipped ? "slipped" : (res_.dropped ? "dropped" : "held through the ramp"))
         << " after sustaining " << num(res_.max_disturbance_sustained, 4)
-        << (st_.disturb == Disturbance::kTorque ? " N*m" : " N");
+        << (st_.disturb == Disturbance::kTorque ? " N*m" : st_.disturb == Disturbance::kTilt ? " rad" : " N");
+      if (st_.disturb == Disturbance::kTilt)
+        m << " (" << num(res_.max_disturbance_sustained * 180.0 / M_PI, 4) << " deg of tilt)";
+      if (!res_.disturbance_note.empty()) m << "; " << res_.disturbance_note;
+    }
   }
   m << " (slip " << num(res_.slip_mm, 3) << " mm, " << num(res_.slip_deg, 3) << " deg; sim "
     << num(res_.sim_time_s, 4) << " s, wall " << num(res_.wall_time_s, 3) << " s)";

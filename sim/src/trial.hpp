@@ -17,9 +17,11 @@
 //                  (contact width - 2 x pad depth) with the grip force as their force limit,
 //                  until both reach it or stall; no pad contact on either pad -> kNoContact.
 //   LIFT, HOLD     up by lift_height_m along +z of W, then still for hold_time_s.
-//   DISTURB        a ramp (torque about G's closing axis y on the object, or a downward pull)
-//                  until the object slips past slip_limit (or drops, or the ramp reaches its
-//                  max). max_disturbance_sustained = the ramp value at the last step where the
+//   DISTURB        a ramp (torque about G's closing axis y on the object, a downward pull, or
+//                  a wrist tilt: the arm turns G about its own x axis through G's origin, by IK
+//                  along the way) until the object slips past slip_limit (or drops, or the ramp
+//                  reaches its max, or, for the tilt, the arm's IK path ends).
+//                  max_disturbance_sustained = the ramp value at the last step where the
 //                  object's motion relative to the gripper since the ramp began was still within
 //                  slip_onset_mm / slip_onset_deg.
 // Deterministic: the same request gives the same result bit for bit (ODE's solver reordering
@@ -83,8 +85,17 @@ struct TrialSettings {
   bool grip_force_zero_means_max = true;
   double pad_depth_m = 0.002;       // planned press past first touch, per pad
   Disturbance disturb = Disturbance::kTorque;
-  double disturb_rate = 0.2;        // N*m/s (torque), N/s (force)
-  double disturb_max = 0.0;         // 0 = until slip or drop
+  double disturb_rate = 0.2;        // N*m/s (torque), N/s (force), rad/s (tilt); must be > 0,
+                                    // except tilt: 0 = kTiltDefaultRate
+  double disturb_max = 0.0;         // 0 = until slip or drop; tilt: 0 = kTiltDefaultMax, <= pi
+  /// Wrist tilt (Disturbance::kTilt): G turns about its own x axis through G's origin, angle
+  /// positive by the right-hand rule about +x, reaching disturb_rate after kTiltAccelTime
+  /// (constant angular acceleration) and then growing at that rate. Note the struct's
+  /// disturb_rate default (0.2) is the torque's; with kTilt it means 0.2 rad/s.
+  static constexpr double kTiltDefaultRate = 0.5;        // rad/s, when disturb_rate is 0
+  static constexpr double kTiltDefaultMax = 1.5707963267948966;  // rad (pi/2), when disturb_max is 0
+  static constexpr double kTiltAccelTime = 0.1;          // s
+  static constexpr double kTiltWaypointRad = 0.0174532925199432958;  // IK waypoint every 1 deg
   double slip_limit_mm = 5.0;       // relative motion that ends the disturbance
   double slip_limit_deg = 5.0;
   double slip_onset_mm = 1.0;       // relative motion that counts as the onset of slip
@@ -151,8 +162,12 @@ struct TrialResult {
   /// at G's origin (the grasp point), mm; and largest rotation of O relative to G, deg.
   double slip_mm = 0.0;
   double slip_deg = 0.0;
-  double max_disturbance_sustained = 0.0;  // N*m (torque) or N (force)
+  double max_disturbance_sustained = 0.0;  // N*m (torque), N (force) or rad (tilt)
   double disturbance_at_end = 0.0;  // ramp value when the disturbance stopped
+  /// Why the ramp ended before slip, drop or disturb_max, else empty: for the tilt, the arm's
+  /// IK path ending ("tilt limited to 0.84 rad by the arm: ..."); also in message.
+  std::string disturbance_note;
+  double disturbance_limit = 0.0;   // the ramp's end value used (tilt: min(max, IK's reach))
   int contact_count = 0;            // pad-object contact points at the end of HOLD
   std::array<int, 2> pad_contacts{0, 0};
   double grip_force_n = 0.0;        // mean finger actuator force at the end of HOLD

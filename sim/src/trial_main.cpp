@@ -1,6 +1,7 @@
 // quadgrasp_sim_trial: plan grasps for one mesh with the planner library, pick a candidate and
 // run one simulated pick trial on it (sim/src/trial.hpp), printing the result. With --bench the
-// trial runs 5 times and the median sim_rtf (simulated seconds per wall second) is printed.
+// trial runs 5 times (--runs N) and the median sim_rtf (simulated seconds per wall second) is
+// printed (and written under "bench" in the --json output).
 // Exit status: 0 the trial ran (whatever the grasp did), 1 the planner found no such candidate,
 // 2 bad command line or bad input (one line on stderr).
 #include "mesh/mesh.hpp"
@@ -33,18 +34,29 @@ const char* kUsage =
     "usage: quadgrasp_sim_trial MESH [options]\n"
     "  Plan grasps for MESH (a file, or the name of a bundled object such as tokkuri) standing at\n"
     "  the PA10's default placement, then run one simulated pick trial of a candidate: lift, hold,\n"
-    "  and a torque ramp about the grasp axis until the object slips.\n"
+    "  and a disturbance ramp (default: a torque about the grasp axis) until the object slips.\n"
     "options:\n"
     "  --candidate C     best | best-convex | best-constriction | ID (default best)\n"
     "  --mass KG         object mass (default: the bundled manifest's, else density 1000 kg/m^3)\n"
     "  --mu MU           pad friction (default 0.5)\n"
     "  --grip N          finger force limit, N (default: the gripper's max force)\n"
-    "  --rate R          torque ramp rate, N*m/s (default 0.2); --no-disturb: lift and hold only\n"
+    "  --disturb KIND    torque (about G's closing axis y, on the object; default) | tilt (the arm\n"
+    "                    turns the gripper about G's x axis through G's origin) | force (a pull\n"
+    "                    along -z of W on the object) | none\n"
+    "  --rate R          ramp rate: N*m/s (torque, default 0.2), rad/s (tilt, default 0.5), N/s\n"
+    "                    (force, default 2); --no-disturb = --disturb none: lift and hold only\n"
+    "  --max M           ramp end: N*m, rad or N (default: until slip or drop; tilt: pi/2 rad)\n"
     "  --physics FILE    physics config (default sim/config/physics.json)\n"
     "  --json PATH       write the result as JSON ('-' for stdout)\n"
+    "  --side-grasp Z,R  instead of a planned candidate: a side grasp at height Z (m, O's z) of a\n"
+    "                    body of radius R (m) about O's z axis, approached along +x of W, closing\n"
+    "                    along +y of W (sim/test/paper_test.cpp's PET-cap grasp); no planning\n"
     "  --executable      with best*: walk down the ranking until a candidate's trial runs (skip\n"
     "                    the ones the arm cannot reach or that collide on the way in)\n"
-    "  --bench           run the trial 5 times and print sim_rtf (median)\n"
+    "  --bench           run the trial 5 times and print sim_rtf (median); with --json the\n"
+    "                    figures go under \"bench\": sim_rtf, sim_rtf_min, sim_rtf_max,\n"
+    "                    sim_trial_wall_s, sim_trial_sim_s (medians), sim_bench_runs\n"
+    "  --runs N          with --bench: N trials (default 5)\n"
     "  --models-dir DIR  bundled models (default: the source tree's models/)\n";
 
 [[noreturn]] void fail(const std::string& msg) {
@@ -65,8 +77,11 @@ bool constriction(GraspSurface s) { return s == GraspSurface::kHyperboloid || s 
 
 int main(int argc, char** argv) {
   std::string mesh_arg, candidate = "best", json_path, physics_path, models_dir = QG_MODELS_DIR;
-  double mass = -1, mu = 0.5, grip = 0, rate = 0.2;
-  bool bench = false, disturb = true, executable = false;
+  double mass = -1, mu = 0.5, grip = 0, rate = -1, max = 0;
+  int runs = 5;
+  double side_z = NAN, side_r = NAN;
+  bool bench = false, executable = false;
+  Disturbance disturb = Disturbance::kTorque;
   if (const char* e = std::getenv("QG_MODELS_DIR")) models_dir = e;
   for (int i = 1; i < argc; ++i) {
     const std::string a = argv[i];
@@ -84,13 +99,41 @@ int main(int argc, char** argv) {
     }
     else if (a == "--mu") mu = number(a, value(a));
     else if (a == "--grip") grip = number(a, value(a));
-    else if (a == "--rate") rate = number(a, value(a));
+    else if (a == "--rate") {
+      rate = number(a, value(a));
+      if (!(rate > 0)) fail("--rate must be > 0");
+    }
+    else if (a == "--max") {
+      max = number(a, value(a));
+      if (!(max >= 0)) fail("--max must be >= 0");
+    }
+    else if (a == "--runs") {
+      const double n = number(a, value(a));
+      if (!(n >= 1 && n <= 1000 && n == std::floor(n))) fail("--runs must be an integer in 1..1000");
+      runs = static_cast<int>(n);
+    }
+    else if (a == "--disturb") {
+      const std::string k = value(a);
+      if (k == "torque") disturb = Disturbance::kTorque;
+      else if (k == "tilt") disturb = Disturbance::kTilt;
+      else if (k == "force") disturb = Disturbance::kForce;
+      else if (k == "none") disturb = Disturbance::kNone;
+      else fail("--disturb wants torque, tilt, force or none, got '" + k + "'");
+    }
+    else if (a == "--side-grasp") {
+      const std::string v = value(a);
+      const auto comma = v.find(',');
+      if (comma == std::string::npos) fail("--side-grasp wants Z,R in metres, got '" + v + "'");
+      side_z = number(a, v.substr(0, comma));
+      side_r = number(a, v.substr(comma + 1));
+      if (!(side_r > 0)) fail("--side-grasp: the radius must be > 0");
+    }
     else if (a == "--physics") physics_path = value(a);
     else if (a == "--json") json_path = value(a);
     else if (a == "--models-dir") models_dir = value(a);
     else if (a == "--bench") bench = true;
     else if (a == "--executable") executable = true;
-    else if (a == "--no-disturb") disturb = false;
+    else if (a == "--no-disturb") disturb = Disturbance::kNone;
     else if (!a.empty() && a[0] == '-') fail("unknown option " + a + " (run with --help for usage)");
     else if (mesh_arg.empty()) mesh_arg = a;
     else fail("one mesh only, got a second: " + a);
@@ -98,7 +141,9 @@ int main(int argc, char** argv) {
   if (mesh_arg.empty()) fail("no mesh given (run with --help for usage)");
   if (!(mu >= 0)) fail("--mu must be >= 0");
   if (!(grip >= 0)) fail("--grip must be >= 0");
-  if (!(rate > 0)) fail("--rate must be > 0");
+  if (rate < 0) rate = disturb == Disturbance::kTilt ? TrialSettings::kTiltDefaultRate
+                     : disturb == Disturbance::kForce ? 2.0 : 0.2;
+  if (disturb == Disturbance::kTilt && max > M_PI) fail("--max: a tilt must be <= pi rad");
 
   // A bundled name -> models/objects/NAME.ply, with its manifest mass.
   std::string path = mesh_arg;
@@ -128,7 +173,26 @@ int main(int argc, char** argv) {
     PlanRequest pr;
     pr.mesh = &mesh;
     pr.settings.friction_mu = mu;
-    const PlanResult plan = planner.plan(pr);
+    const bool side = std::isfinite(side_z);
+    PlanResult plan;
+    PlanCandidate side_candidate;
+    if (side) {
+      // The side grasp of sim/test/sim_test_util.hpp: G's z = +x of W, y = +y of W, x = -z of W.
+      Eigen::Matrix3d R;
+      R.col(2) = Eigen::Vector3d::UnitX();
+      R.col(1) = Eigen::Vector3d::UnitY();
+      R.col(0) = R.col(1).cross(R.col(2));
+      side_candidate.X_OG.linear() = pr.settings.X_WO.linear().transpose() * R;
+      side_candidate.X_OG.translation() = Eigen::Vector3d(0, 0, side_z);
+      side_candidate.opening = 2 * side_r + 0.010;
+      side_candidate.contact_width = 2 * side_r;
+      side_candidate.status = CandidateStatus::kValid;
+      side_candidate.surface = GraspSurface::kCylinder;
+      plan.candidates.push_back(side_candidate);
+      candidate = "best";
+    } else {
+      plan = planner.plan(pr);
+    }
     // The candidates to try, best first.
     std::vector<const PlanCandidate*> order;
     for (const PlanCandidate& k : plan.candidates) {
@@ -153,7 +217,7 @@ int main(int argc, char** argv) {
                 << plan.valid << " valid of " << plan.generated << ")\n";
       return 1;
     }
-    std::vector<double> rtf;
+    std::vector<double> rtf, wall, simt;
     TrialResult r;
     TrialRequest req;
     for (std::size_t k = 0; k < order.size(); ++k) {
@@ -162,8 +226,13 @@ int main(int argc, char** argv) {
     req.physics = physics;
     req.mass_kg = mass > 0 ? mass : 0.0;
     req.settings.grip_force_n = grip;
-    req.settings.disturb = disturb ? Disturbance::kTorque : Disturbance::kNone;
+    req.settings.disturb = disturb;
     req.settings.disturb_rate = rate;
+    req.settings.disturb_max = max;
+    if (side)
+      std::printf("%s: side grasp at z = %.4f m, radius %.4f m, opening %.1f mm (not planned)\n",
+                  fs::path(path).filename().c_str(), side_z, side_r, 1e3 * c->opening);
+    else
     std::printf("%s: candidate #%d (rank %d, %s, index %.3f mm, mu*sum(e_n) %.2f mm, pad forces %.1f/%.1f N, "
                 "planned torsion mu*F*sum(e_n) %.4f N*m, status %s)\n",
                 fs::path(path).filename().c_str(), c->id, c->rank, to_string(c->surface), 1e3 * c->stability_index,
@@ -174,32 +243,65 @@ int main(int argc, char** argv) {
     if (r.failure_reason != FailureReason::kCollision && r.failure_reason != FailureReason::kUnreachable) break;
     if (k + 1 < order.size()) std::printf("  skipped: %s\n", r.message.c_str());
     }
-    rtf.push_back(r.sim_time_s / std::max(1e-9, r.wall_time_s));
-    for (int k = 1; k < (bench ? 5 : 1); ++k) {
-      r = run_trial(req);
+    auto record = [&] {
       rtf.push_back(r.sim_time_s / std::max(1e-9, r.wall_time_s));
+      wall.push_back(r.wall_time_s);
+      simt.push_back(r.sim_time_s);
+    };
+    record();
+    for (int k = 1; k < (bench ? runs : 1); ++k) {
+      r = run_trial(req);
+      record();
     }
     std::printf("  %s\n  mass %.3f kg, reason %s, phase %s, pad contacts %d+%d, torsion capacity %.4f N*m\n",
                 r.message.c_str(), r.object_mass_kg, to_string(r.failure_reason), to_string(r.phase_reached),
                 r.pad_contacts[0], r.pad_contacts[1], r.torsion_capacity_nm);
     std::printf("  wall: path %.3f s, collision %.3f s, solver %.3f s, total %.3f s; %ld steps\n", r.wall_path_s,
                 r.wall_collision_s, r.wall_solver_s, r.wall_time_s, r.steps);
-    if (bench) {
-      std::sort(rtf.begin(), rtf.end());
-      std::printf("sim_rtf %.1f (median of 5 full trials; min %.1f, max %.1f)\n", rtf[2], rtf[0], rtf[4]);
-    }
+    auto median = [](std::vector<double> v) {
+      std::sort(v.begin(), v.end());
+      const std::size_t n = v.size();
+      return n % 2 ? v[n / 2] : 0.5 * (v[n / 2 - 1] + v[n / 2]);
+    };
+    const double rtf_med = median(rtf);
+    const double rtf_min = *std::min_element(rtf.begin(), rtf.end());
+    const double rtf_max = *std::max_element(rtf.begin(), rtf.end());
+    if (bench)
+      std::printf("sim_rtf %.1f (median of %d full trials; min %.1f, max %.1f; wall %.3f s, sim %.3f s)\n", rtf_med,
+                  runs, rtf_min, rtf_max, median(wall), median(simt));
     if (!json_path.empty()) {
       nlohmann::json j;
       j["mesh"] = path;
       j["candidate_id"] = c->id;
-      j["surface"] = to_string(c->surface);
+      j["surface"] = side ? "side grasp" : to_string(c->surface);
+      if (side) j["side_grasp_z_r_m"] = {side_z, side_r};
       j["stability_index_m"] = c->stability_index;
       j["held"] = r.held;
       j["dropped"] = r.dropped;
       j["slipped"] = r.slipped;
       j["slip_mm"] = r.slip_mm;
       j["slip_deg"] = r.slip_deg;
+      // In the units of the disturbance (like the bus's trial_result.max_torque_sustained_nm).
       j["max_torque_sustained_nm"] = r.max_disturbance_sustained;
+      j["disturb"] = disturb == Disturbance::kTorque ? "torque" : disturb == Disturbance::kTilt ? "tilt"
+                     : disturb == Disturbance::kForce ? "force" : "none";
+      j["disturb_units"] = disturb == Disturbance::kTorque ? "N*m" : disturb == Disturbance::kTilt ? "rad"
+                           : disturb == Disturbance::kForce ? "N" : "";
+      j["disturb_rate"] = rate;
+      j["max_disturbance_sustained"] = r.max_disturbance_sustained;
+      j["disturbance_at_end"] = r.disturbance_at_end;
+      j["disturbance_limit"] = r.disturbance_limit;
+      j["disturbance_note"] = r.disturbance_note;
+      j["message"] = r.message;
+      j["candidate_rank"] = c->rank;
+      j["mu_sum_e_n_m"] = c->mu_sum_e_n;  // the planner's torsional capacity per newton of grip
+      j["grip_force_limit_n"] = req.settings.grip_force_n > 0 ? req.settings.grip_force_n : req.gripper.grip.max_force_n;
+      {
+        const Eigen::Matrix3d R_WG = (req.X_WO * c->X_OG).linear();
+        j["grasp_x_axis_W"] = {R_WG(0, 0), R_WG(1, 0), R_WG(2, 0)};   // the tilt axis
+        j["approach_W"] = {R_WG(0, 2), R_WG(1, 2), R_WG(2, 2)};
+      }
+      j["planned_pad_forces_n"] = {c->pads[0].force, c->pads[1].force};
       j["torsion_capacity_nm"] = r.torsion_capacity_nm;
       j["contact_count"] = r.contact_count;
       j["grip_force_n"] = r.grip_force_n;
@@ -209,7 +311,17 @@ int main(int argc, char** argv) {
       j["sim_time_s"] = r.sim_time_s;
       j["wall_time_s"] = r.wall_time_s;
       j["object_mass_kg"] = r.object_mass_kg;
-      if (bench) j["sim_rtf"] = rtf[2];
+      if (bench) {
+        j["sim_rtf"] = rtf_med;  // kept at the top level too (older readers)
+        j["bench"] = {{"sim_rtf", rtf_med},
+                      {"sim_rtf_min", rtf_min},
+                      {"sim_rtf_max", rtf_max},
+                      {"sim_trial_wall_s", median(wall)},
+                      {"sim_trial_sim_s", median(simt)},
+                      {"sim_bench_runs", runs},
+                      {"sim_bench_trial", fs::path(path).stem().string() + " " + candidate + " #" +
+                                              std::to_string(c->id) + " (" + to_string(c->surface) + ")"}};
+      }
       if (json_path == "-") std::cout << j.dump(2) << "\n";
       else std::ofstream(json_path) << j.dump(2) << "\n";
     }

@@ -200,9 +200,22 @@ TEST(BadInput, RefusedWithAMessageNamingTheField) {
     EXPECT_NE(std::string(e.what()).find("physics config: pad.grid[0] must be in 1..64, got 0"), std::string::npos)
         << e.what();
   }
+  // The wrist tilt (sim/test/tilt_test.cpp) takes a rate >= 0 (0 = the default) and at most pi rad.
   TrialRequest tilt = q;
   tilt.settings.disturb = Disturbance::kTilt;
+  tilt.settings.disturb_max = 4.0;
+  try {
+    run_trial(tilt);
+    ADD_FAILURE() << "a tilt beyond pi was accepted";
+  } catch (const TrialError& e) {
+    EXPECT_NE(std::string(e.what()).find("settings.disturb_max"), std::string::npos) << e.what();
+  }
+  tilt.settings.disturb_max = 0;
+  tilt.settings.disturb_rate = -0.1;
   EXPECT_THROW(run_trial(tilt), TrialError);
+  TrialRequest zero_torque_rate = q;
+  zero_torque_rate.settings.disturb_rate = 0;  // the torque ramp has no "0 = default"
+  EXPECT_THROW(run_trial(zero_torque_rate), TrialError);
   TrialRequest none = q;
   none.mesh = nullptr;
   EXPECT_THROW(run_trial(none), TrialError);

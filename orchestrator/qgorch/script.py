@@ -113,7 +113,8 @@ class _Checker:
         if line is None:  # the nearest enclosing field with a line
             w = where
             while line is None and w:
-                w = re.sub(r"(\.[^.\[]+|\[\d+\])$", "", w)
+                parent = re.sub(r"(\.[^.\[]+|\[\d+\])$", "", w)
+                w = parent if parent != w else ""  # a top-level field: the file's first line
                 line = self.lines.get(w)
         loc = f"{os.path.basename(self.path)}:{line}" if line else os.path.basename(self.path)
         self.problems.append(f"{loc}: {where or '(top)'}: {msg}")

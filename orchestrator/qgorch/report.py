@@ -116,9 +116,12 @@ def load_run(run_dir):
             where[key] = len(results)
         results.append(record)
 
+    # A selection the plan had no candidate for is not a trial: listed apart.
+    not_run = [r for r in results if r.get("status") == "NO_CANDIDATE"]
+    results = [r for r in results if r.get("status") != "NO_CANDIDATE"]
     name = meta.get("name") if isinstance(meta.get("name"), str) else None
     return {"dir": run_dir, "name": name or os.path.basename(run_dir.rstrip(os.sep)) or run_dir,
-            "meta": meta, "plans": plans, "results": results, "warnings": run_warnings}
+            "meta": meta, "plans": plans, "results": results, "not_run": not_run, "warnings": run_warnings}
 
 
 # ---------------------------------------------------------------------------------------------
@@ -703,8 +706,15 @@ def _plots_section(run, plots, plot_error):
     return "".join(out)
 
 
+def _not_run_text(run):
+    items = [f"{_str(t.get('object'), '?')} ({_str(t.get('selection'), '?')})" for t in run.get("not_run", [])]
+    return ("Not run, the plan has no such candidate: " + ", ".join(items) + ".") if items else ""
+
+
 def _trials_section(run):
     out = ['<section id="trials"><h2>Trials</h2>']
+    if _not_run_text(run):
+        out.append(f'<p class="note">{_e(_not_run_text(run))}</p>')
     if not run["results"]:
         out.append('<p class="note">no trials</p></section>')
         return "".join(out)
@@ -861,6 +871,8 @@ def summary_table(run):
     c = _counts(run.get("results", []))
     out.append(f"{c['trials']} trial{'' if c['trials'] == 1 else 's'}: {c['held']} held, "
                f"{c['not_held']} not held, {c['failed']} failed (status not OK)")
+    if _not_run_text(run):
+        out.append(_not_run_text(run))
     return "\n".join(out)
 
 

@@ -295,7 +295,7 @@ class Runner:
             return rec
         if rec is None:
             return {"key": key, "object": o.name, "selection": sel.label, "repeat": repeat, "seed": seed,
-                    "status": "OK", "held": False, "reason": "NONE_PLANNED", "failure_message":
+                    "status": "NO_CANDIDATE", "held": False, "reason": "NONE", "failure_message":
                     f"the plan has no valid {sel.label.split(' ', 1)[1]} candidate", "images": {},
                     "skipped": skipped, "finished": utc_now()}
         rec["failure_message"] = (rec.get("failure_message") or "") + \

@@ -2,10 +2,12 @@
 """Run the simulated pick trial (quadgrasp_sim_trial) on every bundled object with a constriction
 and write docs/sim.md: the best executable constriction grasp against the best executable convex
 grasp, pads pressed to the planned 2 mm depth and at a 10 N force limit, with a torque ramp about
-the grasp axis and (at 2 mm) a wrist tilt; then the paper's section VI-B pair, the tokkuri at its
-neck against the PET bottle at its cap. A docs generator, not a test: about 1-2 minutes.
+the grasp axis and (at 10 N) a wrist tilt about the grasp axis, where gravity twists the grasp
+against its torsional friction; then the paper's section VI-B pair, the tokkuri at its neck
+against the PET bottle at its cap. A docs generator, not a test: about 1-2 minutes.
 
-usage: scripts/sim_table.py [--trial PATH-TO-quadgrasp_sim_trial] [--out docs/sim.md]"""
+usage: scripts/sim_table.py [--trial PATH-TO-quadgrasp_sim_trial] [--out docs/sim.md]
+                           [--objects NAME,...]  (a subset, to try the script; must include tokkuri)"""
 import argparse
 import json
 import math
@@ -58,21 +60,47 @@ def grip(r):
     return f"{r['grip_force_n']:.1f}"
 
 
+G_M_S2 = 9.81  # sim/config/physics.json's gravity
+
+
+def tilt_state(r):
+    """How the tilt ended: slipped, dropped, held (to the end angle), stopped (a contact of the
+    arm ended it), or onset only (moved 1 mm / 1 deg relative to G, then held)."""
+    if r["slipped"]:
+        return "slipped"
+    if r["dropped"]:
+        return "dropped"
+    if "tilt stopped" in r["disturbance_note"]:
+        return "stopped by a contact"
+    if r["max_disturbance_sustained"] >= r["disturbance_limit"] - 1e-9:
+        return "held"
+    return "onset only"
+
+
 def tilt(r):
     if r is None or r["failure_reason"] != "none":
         return "-"
-    s = f"{math.degrees(r['max_disturbance_sustained']):.0f}"
-    if r["slipped"]:
-        s += " (slipped)"
-    elif r["dropped"]:
-        s += " (dropped)"
-    elif r["max_disturbance_sustained"] >= r["disturbance_limit"] - 1e-9:
-        s += " (held)"
-    else:
-        s += " (onset only)"
-    if r["disturbance_note"]:
+    s = f"{math.degrees(r['max_disturbance_sustained']):.0f} ({tilt_state(r)})"
+    if "by the arm" in r["disturbance_note"]:
         s += f", arm stops at {math.degrees(r['disturbance_limit']):.0f}"
     return s
+
+
+def tilt_torque(r):
+    """The weight's torque about the grasp axis at the tilt's onset of slip, m g d sin(onset), N*m
+    (d: the centre of mass's distance from the grasp axis); None when the tilt did not run."""
+    if r is None or r["failure_reason"] != "none":
+        return None
+    return r["object_mass_kg"] * G_M_S2 * r["com_from_grasp_axis_m"] * math.sin(r["max_disturbance_sustained"])
+
+
+def tilt_torque_cell(r):
+    t = tilt_torque(r)
+    if t is None:
+        return "-"
+    if tilt_state(r) in ("held", "stopped by a contact"):  # never slipped: a lower bound
+        return f">= {t:.3f}"
+    return f"{t:.3f}"
 
 
 def ratio(x, y):
@@ -94,10 +122,18 @@ def main():
     ap = argparse.ArgumentParser()
     ap.add_argument("--trial", default=str(ROOT / "build/sim/quadgrasp_sim_trial"))
     ap.add_argument("--out", default=str(ROOT / "docs/sim.md"))
+    ap.add_argument("--objects", default="", help="comma-separated subset of the bundled objects (default: all "
+                    "with a constriction); the paper's pair needs tokkuri")
     a = ap.parse_args()
     t0 = time.time()
     manifest = json.loads((ROOT / "models/objects/manifest.json").read_text())
     objects = [o for o in manifest if o.get("constrictions")]
+    if a.objects:
+        want = a.objects.split(",")
+        objects = [o for o in objects if o["name"] in want]
+        if "tokkuri" not in want or len(objects) != len(want):
+            sys.exit(f"sim_table: --objects {a.objects}: each must be a bundled object with a constriction, "
+                     "and tokkuri among them")
     rows, pairs = [], []
     for o in objects:
         name = o["name"]
@@ -107,7 +143,7 @@ def main():
             per[kind] = {
                 "press": trial(a.trial, name, *c),
                 "10n": trial(a.trial, name, *c, "--grip", "10"),
-                "tilt": trial(a.trial, name, *c, "--disturb", "tilt"),
+                "tilt": trial(a.trial, name, *c, "--grip", "10", "--disturb", "tilt"),
             }
             print(f"sim_table: {name} {kind}: {outcome(per[kind]['press'])} ({time.time() - t0:.0f} s)",
                   file=sys.stderr)
@@ -115,7 +151,7 @@ def main():
         for kind in ("constriction", "convex"):
             p = per[kind]["press"]
             if p is None:
-                rows.append([name, f"{o['mass_kg'] * 1e3:.0f} g", kind, "no valid candidate"] + [""] * 9)
+                rows.append([name, f"{o['mass_kg'] * 1e3:.0f} g", kind, "no valid candidate"] + [""] * 10)
                 continue
             ten, ti = per[kind]["10n"], per[kind]["tilt"]
             planned = f"{ten['mu_sum_e_n_m'] * ten['grip_force_n']:.3f}" if ran(ten) else "-"
@@ -123,14 +159,16 @@ def main():
             rows.append([name, f"{p['object_mass_kg'] * 1e3:.0f} g", f"{kind}: {surface}, {approach(p)}",
                          f"#{p['candidate_id']} (rank {p['candidate_rank']})",
                          f"{p['stability_index_m'] * 1e3:.2f}",
-                         grip(p), torque(p), outcome(p), tilt(ti), grip(ten), torque(ten), planned, outcome(ten)])
+                         grip(p), torque(p), outcome(p), grip(ten), torque(ten), planned, outcome(ten),
+                         tilt(ti), f"{ti['com_from_grasp_axis_m'] * 1e3:.0f}" if ran(ti) else "-",
+                         tilt_torque_cell(ti)])
 
     # The paper's pair: tokkuri neck (best constriction) against the PET bottle's cap.
     neck = next(per["constriction"] for o, per in pairs if o["name"] == "tokkuri")
     cap = {
         "press": trial(a.trial, "pet_bottle_1", "--side-grasp", CAP),
         "10n": trial(a.trial, "pet_bottle_1", "--side-grasp", CAP, "--grip", "10"),
-        "tilt": trial(a.trial, "pet_bottle_1", "--side-grasp", CAP, "--disturb", "tilt"),
+        "tilt": trial(a.trial, "pet_bottle_1", "--side-grasp", CAP, "--grip", "10", "--disturb", "tilt"),
     }
     elapsed = time.time() - t0
 
@@ -162,21 +200,25 @@ def main():
                 elif not ran(r):
                     why.append(f"{k} {outcome(r)}")
             ten_none.append(f"{name} ({', '.join(why)})")
-    # Tilt: which grasps it loads at all, and which pressed at the force limit (stalled fingers).
-    tilt_horizontal, tilt_loaded, stalled = [], [], []
+    # Tilt at 10 N: the weight's torque at the onset of slip against the torque ramp at 10 N.
+    tilt_agree, tilt_off, tilt_held, tilt_other = [], [], [], []
     for o, per in pairs:
         for kind in ("constriction", "convex"):
-            r, p = per[kind]["tilt"], per[kind]["press"]
+            r, ten = per[kind]["tilt"], per[kind]["10n"]
             if not ran(r):
                 continue
             label = f"{o['name']} {kind}"
-            deg = f"{math.degrees(r['max_disturbance_sustained']):.0f} deg"
-            if approach(r) == "horizontal":
-                tilt_horizontal.append((label, r["max_disturbance_sustained"] >= r["disturbance_limit"] - 1e-9))
+            t, state = tilt_torque(r), tilt_state(r)
+            if state == "held":
+                mgd = r["object_mass_kg"] * G_M_S2 * r["com_from_grasp_axis_m"]
+                tilt_held.append(f"{label} (m g d {mgd:.3f} N*m" +
+                                 (f", torque ramp {ten['max_torque_sustained_nm']:.3f})" if ran(ten) else ")"))
+            elif state in ("slipped", "onset only") and ran(ten) and ten["max_torque_sustained_nm"] > 0:
+                q = t / ten["max_torque_sustained_nm"]
+                (tilt_agree if abs(q - 1) <= 0.3 else tilt_off).append(
+                    f"{label} ({t:.3f} against {ten['max_torque_sustained_nm']:.3f} N*m)")
             else:
-                tilt_loaded.append(f"{label} ({approach(r)}: {deg}, {tilt(r).split(' (')[1].split(')')[0]})")
-            if ran(p) and p["grip_force_n"] >= 0.99 * p["grip_force_limit_n"]:
-                stalled.append(f"{label} ({p['grip_force_n']:.0f} N, tilt onset at {deg})")
+                tilt_other.append(f"{label} ({state})")
 
     def names(v):
         return ", ".join(v) if v else "none"
@@ -194,14 +236,17 @@ def main():
              "among the valid candidates), the planner's stability index Q (mm: wrench per newton of grip, "
              "docs/method.md); then for the pads pressed to the planned 2 mm depth past first touch (force "
              "limit 100 N): the measured finger force, the largest torque about the grasp axis sustained "
-             "before slip (torque ramp 0.2 N*m/s), the outcome, and the wrist tilt sustained (deg; tilt about "
-             "G's x axis at 0.5 rad/s up to 90 deg, explained below); then the same torque trial with the "
+             "before slip (torque ramp 0.2 N*m/s) and the outcome; then the same torque trial with the "
              "finger force limited to 10 N, and the planner's torsion capacity mu sum(e_n) times that "
-             "measured grip force (what the plan predicts for the same squeeze).\n")
+             "measured grip force (what the plan predicts for the same squeeze); then, also at 10 N, the "
+             "wrist tilt sustained before the onset of slip (deg; the gripper turned about the grasp axis "
+             "at 0.5 rad/s up to 90 deg, explained below), the centre of mass's distance d from the grasp "
+             "axis, and the weight's torque about the axis at that tilt, m g d sin(tilt) (\">=\" where the "
+             "grasp held to 90 deg).\n")
     L.append("| object | mass | grasp | candidate | Q (mm) | grip, 2 mm (N) | torque, 2 mm (N*m) | outcome, 2 mm "
-             "| tilt, 2 mm (deg) | grip, <= 10 N (N) | torque, <= 10 N (N*m) | planned mu sum(e_n) x grip (N*m) "
-             "| outcome, <= 10 N |")
-    L.append("|" + "---|" * 13)
+             "| grip, <= 10 N (N) | torque, <= 10 N (N*m) | planned mu sum(e_n) x grip (N*m) | outcome, <= 10 N "
+             "| tilt, <= 10 N (deg) | d (mm) | m g d sin(tilt), <= 10 N (N*m) |")
+    L.append("|" + "---|" * 15)
     for r in rows:
         L.append("| " + " | ".join(r) + " |")
     L.append("")
@@ -217,23 +262,16 @@ def main():
     L.append(f"- The planner's ranking (the better rank of the two) picks the grasp that sustains more torque "
              f"on {len(agree_ten)} of {len(both)} objects where both ran at 10 N ({names(agree_ten)}), and on "
              f"{len(agree_press)} of {len(both)} at the 2 mm press ({names(agree_press)}).")
-    held_h = [l for l, h in tilt_horizontal if h]
-    L.append("- The wrist tilt turns the gripper about G's x axis (the pad-width direction, perpendicular to "
-             "the closing and the approach axis) through the grasp point. For a horizontal approach that axis "
-             "is vertical: the tilt turns the object about the vertical, the weight's direction in G does not "
-             "change, and nothing loads the grasp more as the angle grows. "
-             f"{len(held_h)} of the {len(tilt_horizontal)} horizontal grasps held through the whole tilt. "
-             "The tilt loads a grasp only when the approach is not horizontal: then the object swings out "
-             "like a pendulum, its weight pulls along the closing axis and twists the grasp about G's x. "
-             f"Those here: {names(tilt_loaded)}. \"Onset only\" means the object moved 1 mm or 1 deg relative "
-             "to G (the onset rule) and then held to the end.")
-    L.append(f"- Pressed at the force limit (fingers stalled before their 2 mm target): {names(stalled)}. With "
-             "both fingers stalled, nothing holds the finger pair's common position (the two sliders are "
-             "independent, each pressing with the force limit), so the first sideways push moves object and "
-             "fingers together along the closing axis by 1-1.5 mm, which the onset rule counts although "
-             "nothing slides on the pads (sim/test/tilt_test.cpp, "
-             "StalledFingersLetTheObjectShiftAlongTheClosingAxis). For the same reason tilts at a 10 N force "
-             "limit are not listed.")
+    L.append("- The wrist tilt turns the gripper about the grasp axis (G's closing axis y, through the point "
+             "between the pads). An object whose centre of mass is a distance d off that axis swings up "
+             "with the gripper like a pendulum, and its weight twists the grasp about the axis with "
+             "m g d sin(tilt): the torsional load of the stability index, applied by gravity against the "
+             "pads' friction. The weight's torque at the onset of slip agrees with the torque ramp at the "
+             f"same 10 N within 30 % on {names(tilt_agree)}; not within 30 % on {names(tilt_off)}. Held "
+             f"through 90 deg (the weight's largest torque m g d below what the grasp resists): "
+             f"{names(tilt_held)}. Other: {names(tilt_other)}. \"Onset only\" means the object moved 1 mm "
+             "or 1 deg relative to G (the onset rule) and then held to the end (sim/README.md, the wrist "
+             "tilt; sim/test/tilt_test.cpp, OnsetTorqueAgreesWithTheTorqueRamp).")
     L.append("")
     L.append("## The paper's experiment: tokkuri neck against PET bottle cap\n")
     L.append("Tsuji et al. (IROS 2014) section VI-B grasp a tokkuri at its neck (a constriction) and a PET "
@@ -243,14 +281,20 @@ def main():
              "sim/test/paper_test.cpp; the planner's own constriction candidate of that bottle is a "
              "hyperboloid at the tamper band, which drops the bottle while lifting).\n")
     L.append("| grasp | grip, 2 mm (N) | torque, 2 mm (N*m) | torsion capacity, 2 mm (N*m) | outcome, 2 mm "
-             "| tilt, 2 mm (deg) | grip, <= 10 N (N) | torque, <= 10 N (N*m) | outcome, <= 10 N |")
-    L.append("|" + "---|" * 9)
+             "| grip, <= 10 N (N) | torque, <= 10 N (N*m) | outcome, <= 10 N | tilt, <= 10 N (deg) | d (mm) "
+             "| m g d sin(tilt), <= 10 N (N*m) |")
+    L.append("|" + "---|" * 11)
     for label, g in ((f"tokkuri neck #{neck['press']['candidate_id']} ({neck['press']['surface']})", neck),
                      ("PET bottle 1 cap (side grasp)", cap)):
         p = g["press"]
+        ti = g["tilt"]
         L.append(f"| {label} | {grip(p)} | {torque(p)} | "
-                 f"{p['torsion_capacity_nm']:.3f} | {outcome(p)} | {tilt(g['tilt'])} | "
-                 f"{grip(g['10n'])} | {torque(g['10n'])} | {outcome(g['10n'])} |")
+                 f"{p['torsion_capacity_nm']:.3f} | {outcome(p)} | "
+                 f"{grip(g['10n'])} | {torque(g['10n'])} | {outcome(g['10n'])} | {tilt(ti)} | "
+                 f"{ti['com_from_grasp_axis_m'] * 1e3:.0f} | {tilt_torque_cell(ti)} |" if ran(ti) else
+                 f"| {label} | {grip(p)} | {torque(p)} | "
+                 f"{p['torsion_capacity_nm']:.3f} | {outcome(p)} | "
+                 f"{grip(g['10n'])} | {torque(g['10n'])} | {outcome(g['10n'])} | {tilt(ti)} | - | - |")
     L.append("")
     L.append("(Torsion capacity: the pad contacts' sum of mu f_i r_i at the end of the hold, computed from the "
              "pads' penetration; what friction could resist about the grasp axis with no other load.)\n")
@@ -269,9 +313,19 @@ def main():
         held = [lbl for lbl, g in (("neck", neck), ("cap", cap)) if ran(g["press"]) and g["press"]["held"]]
         slipped = [lbl for lbl, g in (("neck", neck), ("cap", cap)) if ran(g["press"]) and g["press"]["slipped"]]
         s += f" Held through lift and hold: {names(held)}; slipped under the torque ramp: {names(slipped)}."
-        flat = [lbl for lbl, g in (("neck", neck), ("cap", cap)) if ran(g["tilt"]) and approach(g["tilt"]) == "horizontal"]
-        if flat:
-            s += f" The tilt does not load {' or '.join(flat)} (horizontal approach, see above)."
+        if ran(neck["tilt"]) and ran(cap["tilt"]):
+            tn, tc = neck["tilt"], cap["tilt"]
+            s += (f" Tilted at 10 N, the neck starts to turn at {math.degrees(tn['max_disturbance_sustained']):.0f} "
+                  f"deg ({tilt_state(tn)}), the cap at {math.degrees(tc['max_disturbance_sustained']):.0f} deg "
+                  f"({tilt_state(tc)}); the tilt also depends on the weight's lever (d "
+                  f"{tn['com_from_grasp_axis_m'] * 1e3:.0f} mm at "
+                  f"{tn['object_mass_kg'] * 1e3:.0f} g against {tc['com_from_grasp_axis_m'] * 1e3:.0f} mm at "
+                  f"{tc['object_mass_kg'] * 1e3:.0f} g), so compare the weight's torque at those tilts: "
+                  f"{tilt_torque_cell(tn)} against {tilt_torque_cell(tc)} N*m (that torque grows at about "
+                  f"{0.5 * tn['object_mass_kg'] * G_M_S2 * tn['com_from_grasp_axis_m']:.2f} and "
+                  f"{0.5 * tc['object_mass_kg'] * G_M_S2 * tc['com_from_grasp_axis_m']:.2f} N*m/s, m g d x 0.5 rad/s; "
+                  "a load that grows faster overshoots the friction limit further before the 1 deg onset, "
+                  "sim/README.md).")
         if d2 > 0 and (d10 is None or d10 > 0):
             s += (" So the paper's finding, the neck grasp resists a twist better than the cap grasp, holds here "
                   "for the torque to slip about the grasp axis, at equal depth and at equal force.")

@@ -263,11 +263,11 @@ class Daemon {
     std::string msg = pending > 0 ? "queued: position " + std::to_string(pending) + " behind the running request \"" +
                                         running + "\""
                                   : "accepted: starting now";
-    const quadgrasp::execute_request req = j.request;
+    // QUEUED goes out before the worker can see the job: its statuses and result come after.
+    publish_status(j.request, quadgrasp::execute_status::QUEUED, msg);
     queue_.push_back(std::move(j));
     lk.unlock();
     cv_.notify_one();
-    publish_status(req, quadgrasp::execute_status::QUEUED, msg);
   }
 
   void work() {

@@ -298,9 +298,13 @@ quadgrasp::trial_result SimExecutor::execute(const execute_request& r, const Exe
       throw RequestError(Status::ERROR_BAD_REQUEST,
                          "disturb_kind must be DISTURB_NONE..DISTURB_FORCE (0..3), got " + std::to_string(r.disturb_kind));
     ts.disturb = static_cast<Disturbance>(r.disturb_kind);
+    const bool tilt = ts.disturb == Disturbance::kTilt;
     check_range(r.disturb_rate, 0, 1e3, "disturb_rate", " (0 = the default rate)");
-    if (r.disturb_rate != 0) ts.disturb_rate = r.disturb_rate;
-    check_range(r.disturb_max, 0, 1e4, "disturb_max", " (0 = until slip or drop)");
+    // 0 = the default rate: the struct's default (0.2, the torque's) for torque and force; for
+    // the tilt 0 goes to the trial, which maps it to TrialSettings::kTiltDefaultRate.
+    if (r.disturb_rate != 0 || tilt) ts.disturb_rate = r.disturb_rate;
+    if (tilt) check_range(r.disturb_max, 0, M_PI, "disturb_max", " rad, a tilt (0 = pi/2)");
+    else check_range(r.disturb_max, 0, 1e4, "disturb_max", " (0 = until slip or drop)");
     ts.disturb_max = r.disturb_max;
     check_range(r.slip_limit_mm, 0, 100, "slip_limit_mm", " mm (0 = 5)");
     ts.slip_limit_mm = or_default(r.slip_limit_mm, 5.0);

@@ -250,6 +250,12 @@ class Trial {
   std::array<int, 2> pad_count_{0, 0};
   double torsion_capacity_ = 0.0;
   int first_collision_ = -1, first_collision_with_ = -1;
+  // Rigid contact pairs (part, part) of the current step. During the tilt, a pair that was not
+  // touching when the ramp began (a robot part against the object or the table, or the object
+  // against the table: the arm swept into something) ends the ramp.
+  std::vector<std::pair<int, int>> rigid_pairs_, tilt_baseline_pairs_;
+  bool watch_tilt_hits_ = false;
+  int tilt_hit_ = -1, tilt_hit_with_ = -1;
   bool grasp_ref_set_ = false;
   Eigen::Isometry3d X_GO_ref_ = Eigen::Isometry3d::Identity();
   // The object's material point at G's origin when the grasp closed (O frame): slip is measured
@@ -430,9 +436,10 @@ bool Trial::plan_paths(std::string* why) {
   return true;
 }
 
-// The wrist tilt's joint path: G turned about its own x axis through its origin (G at q0 times a
-// rotation about x), a waypoint every kTiltWaypointRad up to max, each IK-solved from the
-// previous solution (like line_path). Returns the angle of the last waypoint reached (max, or
+// The wrist tilt's joint path: G turned about its own closing axis y (the grasp axis) through
+// its origin, the point between the pads (G at q0 times a rotation by +angle about +y of G), a
+// waypoint every kTiltWaypointRad up to max, each IK-solved from the previous solution (like
+// line_path). Returns the angle of the last waypoint reached (max, or
 // less with the reason in *why when the IK fails or a joint would jump).
 double Trial::plan_tilt(const JointVector& q0, double max, std::vector<JointVector>* out, double* step_rad,
                         std::string* why) {
@@ -446,7 +453,7 @@ double Trial::plan_tilt(const JointVector& q0, double max, std::vector<JointVect
     const double a = *step_rad * k;
     IkRequest ik;
     ik.X_FT = X_FG_;
-    ik.X_WT = X_WG0 * Eigen::AngleAxisd(a, Eigen::Vector3d::UnitX());
+    ik.X_WT = X_WG0 * Eigen::AngleAxisd(a, Eigen::Vector3d::UnitY());
     ik.preferred = prev;
     ik.solutions_to_compare = 1;
     ik.seed = st_.seed;
@@ -687,6 +694,13 @@ void Trial::add_rigid_contacts(dGeomID a, dGeomID b, int pa, int pb, double mu) 
     first_collision_ = robot;
     first_collision_with_ = other;
   }
+  rigid_pairs_.emplace_back(pa, pb);
+  if (watch_tilt_hits_ && tilt_hit_ < 0 &&
+      std::find(tilt_baseline_pairs_.begin(), tilt_baseline_pairs_.end(), std::make_pair(pa, pb)) ==
+          tilt_baseline_pairs_.end()) {
+    tilt_hit_ = robot >= kPalm ? robot : kObject;
+    tilt_hit_with_ = robot >= kPalm ? other : kTable;
+  }
   for (int k = 0; k < n; ++k) {
     dContact c{};
     c.geom = cg[k];
@@ -781,6 +795,7 @@ void Trial::read_pad_feedback() {
 
 void Trial::collide() {
   const double mu_r = cfg_.contact.rigid_mu;
+  rigid_pairs_.clear();
   // The rigid gripper parts against the object: ODE's box-trimesh collider only where the
   // object's triangles can reach the box (a cheap conservative test on the sampler's tree).
   const Eigen::Isometry3d X_OW = X_WO().inverse();
@@ -1090,10 +1105,14 @@ TrialResult Trial::run() {
       }
       res_.disturbance_limit = limit;
       enter(TrialPhase::kDisturb, st_.disturb == Disturbance::kTorque ? "torque ramp about the grasp axis"
-                                  : tilt ? "wrist tilt about G's x axis, up to " + num(limit, 3) + " rad"
+                                  : tilt ? "wrist tilt about G's closing axis y, up to " + num(limit, 3) + " rad"
                                          : "downward pull ramp");
       const Eigen::Isometry3d X_GO_d = X_WG().inverse() * X_WO();
       const Eigen::Vector3d p_O_d = X_GO_d.inverse().translation();  // at G's origin now
+      if (tilt) {
+        tilt_baseline_pairs_ = rigid_pairs_;  // touching at the end of HOLD: part of the grasp
+        watch_tilt_hits_ = true;
+      }
       const double t0 = t_;
       const double Ta = TrialSettings::kTiltAccelTime;
       bool onset = false;
@@ -1124,6 +1143,15 @@ TrialResult Trial::run() {
           }
         }
         step();
+        if (tilt_hit_ >= 0) {
+          // The arm swept a rigid part into the object or the table (or the object into the
+          // table): what follows would not be the grasp's friction against gravity. Ends the ramp;
+          // this step does not count as sustained.
+          const std::string hit = "tilt stopped at " + num(disturbance_, 3) + " rad: " +
+                                  part_name(tilt_hit_) + " hit the " + part_name(tilt_hit_with_);
+          res_.disturbance_note = res_.disturbance_note.empty() ? hit : hit + "; " + res_.disturbance_note;
+          break;
+        }
         const Eigen::Isometry3d X_GO = X_WG().inverse() * X_WO();
         const double dmm = 1e3 * (X_GO * p_O_d).norm();
         const double ddeg = rotation_angle(X_GO_d.linear().transpose() * X_GO.linear()) * 180.0 / M_PI;
@@ -1136,6 +1164,7 @@ TrialResult Trial::run() {
         if (check_drop_now()) break;
         if ((tilt || limit > 0) && value >= limit + rate * 0.5) break;  // held 0.5 s at max
       }
+      watch_tilt_hits_ = false;
       res_.max_disturbance_sustained = sustained;
       res_.disturbance_at_end = disturbance_;
       object_torque_W_.setZero();
@@ -1162,7 +1191,11 @@ TrialResult Trial::run() {
     m << (res_.held ? "held" : "not held") << ", " << res_.contact_count << " pad contacts, grip "
       << num(res_.grip_force_n, 4) << " N";
     if (st_.disturb != Disturbance::kNone) {
-      m << ", " << (res_.slipped ? "slipped" : (res_.dropped ? "dropped" : "held through the ramp"))
+      m << ", "
+        << (res_.slipped   ? "slipped"
+            : res_.dropped ? "dropped"
+            : tilt_hit_ >= 0 ? "held until a contact stopped the tilt"
+                             : "held through the ramp")
         << " after sustaining " << num(res_.max_disturbance_sustained, 4)
         << (st_.disturb == Disturbance::kTorque ? " N*m" : st_.disturb == Disturbance::kTilt ? " rad" : " N");
       if (st_.disturb == Disturbance::kTilt)

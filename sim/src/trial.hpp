@@ -18,9 +18,12 @@
 //                  until both reach it or stall; no pad contact on either pad -> kNoContact.
 //   LIFT, HOLD     up by lift_height_m along +z of W, then still for hold_time_s.
 //   DISTURB        a ramp (torque about G's closing axis y on the object, a downward pull, or
-//                  a wrist tilt: the arm turns G about its own x axis through G's origin, by IK
-//                  along the way) until the object slips past slip_limit (or drops, or the ramp
-//                  reaches its max, or, for the tilt, the arm's IK path ends).
+//                  a wrist tilt: the arm turns G about its own closing axis y through G's
+//                  origin, by IK along the way, so that the weight of an object whose centre of
+//                  mass is off the grasp axis loads the grasp with a torque about it) until
+//                  the object slips past slip_limit (or drops, or the ramp reaches its max, or,
+//                  for the tilt, the arm's IK path ends or the arm sweeps a rigid part into the
+//                  object or the table).
 //                  max_disturbance_sustained = the ramp value at the last step where the
 //                  object's motion relative to the gripper since the ramp began was still within
 //                  slip_onset_mm / slip_onset_deg.
@@ -88,10 +91,12 @@ struct TrialSettings {
   double disturb_rate = 0.2;        // N*m/s (torque), N/s (force), rad/s (tilt); must be > 0,
                                     // except tilt: 0 = kTiltDefaultRate
   double disturb_max = 0.0;         // 0 = until slip or drop; tilt: 0 = kTiltDefaultMax, <= pi
-  /// Wrist tilt (Disturbance::kTilt): G turns about its own x axis through G's origin, angle
-  /// positive by the right-hand rule about +x, reaching disturb_rate after kTiltAccelTime
-  /// (constant angular acceleration) and then growing at that rate. Note the struct's
-  /// disturb_rate default (0.2) is the torque's; with kTilt it means 0.2 rad/s.
+  /// Wrist tilt (Disturbance::kTilt): G turns about its own closing axis y (the grasp axis)
+  /// through G's origin (between the pads), angle positive by the right-hand rule about +y of G;
+  /// gravity then loads the grasp with m g d sin(angle) about the axis (d = the centre of mass's
+  /// distance from the axis, for an object hanging below it). The angle's rate reaches
+  /// disturb_rate after kTiltAccelTime (constant angular acceleration) and then stays there.
+  /// Note the struct's disturb_rate default (0.2) is the torque's; with kTilt it means 0.2 rad/s.
   static constexpr double kTiltDefaultRate = 0.5;        // rad/s, when disturb_rate is 0
   static constexpr double kTiltDefaultMax = 1.5707963267948966;  // rad (pi/2), when disturb_max is 0
   static constexpr double kTiltAccelTime = 0.1;          // s
@@ -165,7 +170,9 @@ struct TrialResult {
   double max_disturbance_sustained = 0.0;  // N*m (torque), N (force) or rad (tilt)
   double disturbance_at_end = 0.0;  // ramp value when the disturbance stopped
   /// Why the ramp ended before slip, drop or disturb_max, else empty: for the tilt, the arm's
-  /// IK path ending ("tilt limited to 0.84 rad by the arm: ..."); also in message.
+  /// IK path ending ("tilt limited to 0.84 rad by the arm: ...") or a rigid contact that was not
+  /// there when the ramp began ("tilt stopped at 2.45 rad: arm link 5 hit the object"; the ramp
+  /// ends there, slipped stays false); also in message.
   std::string disturbance_note;
   double disturbance_limit = 0.0;   // the ramp's end value used (tilt: min(max, IK's reach))
   int contact_count = 0;            // pad-object contact points at the end of HOLD

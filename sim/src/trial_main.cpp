@@ -4,6 +4,7 @@
 // printed (and written under "bench" in the --json output).
 // Exit status: 0 the trial ran (whatever the grasp did), 1 the planner found no such candidate,
 // 2 bad command line or bad input (one line on stderr).
+#include "mass_properties.hpp"
 #include "mesh/mesh.hpp"
 #include "planner/planner.hpp"
 #include "trial.hpp"
@@ -41,8 +42,8 @@ const char* kUsage =
     "  --mu MU           pad friction (default 0.5)\n"
     "  --grip N          finger force limit, N (default: the gripper's max force)\n"
     "  --disturb KIND    torque (about G's closing axis y, on the object; default) | tilt (the arm\n"
-    "                    turns the gripper about G's x axis through G's origin) | force (a pull\n"
-    "                    along -z of W on the object) | none\n"
+    "                    turns the gripper about G's closing axis y through G's origin) | force\n"
+    "                    (a pull along -z of W on the object) | none\n"
     "  --rate R          ramp rate: N*m/s (torque, default 0.2), rad/s (tilt, default 0.5), N/s\n"
     "                    (force, default 2); --no-disturb = --disturb none: lift and hold only\n"
     "  --max M           ramp end: N*m, rad or N (default: until slip or drop; tilt: pi/2 rad)\n"
@@ -298,8 +299,13 @@ int main(int argc, char** argv) {
       j["grip_force_limit_n"] = req.settings.grip_force_n > 0 ? req.settings.grip_force_n : req.gripper.grip.max_force_n;
       {
         const Eigen::Matrix3d R_WG = (req.X_WO * c->X_OG).linear();
-        j["grasp_x_axis_W"] = {R_WG(0, 0), R_WG(1, 0), R_WG(2, 0)};   // the tilt axis
+        j["grasp_y_axis_W"] = {R_WG(0, 1), R_WG(1, 1), R_WG(2, 1)};   // the tilt axis
         j["approach_W"] = {R_WG(0, 2), R_WG(1, 2), R_WG(2, 2)};
+        // d: the centre of mass's distance from the grasp axis (G's y through G's origin), the
+        // weight's lever arm under the tilt (its torque about the axis is m g d sin(angle)).
+        const MassProperties mp = mass_properties(*req.mesh, req.density_kg_m3, req.mass_kg);
+        const Eigen::Vector3d c_G = req.X_OG.inverse() * mp.com;
+        j["com_from_grasp_axis_m"] = std::hypot(c_G.x(), c_G.z());
       }
       j["planned_pad_forces_n"] = {c->pads[0].force, c->pads[1].force};
       j["torsion_capacity_nm"] = r.torsion_capacity_nm;

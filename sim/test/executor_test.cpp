@@ -205,6 +205,8 @@ TEST(Executor, BadFieldsAreErrorResultsThatNameThem) {
       {"grip force over the maximum", [](execute_request& r) { r.grip_force_n = 1e4; }, S::ERROR_BAD_REQUEST,
        "grip_force_n"},
       {"disturb kind", [](execute_request& r) { r.disturb_kind = 9; }, S::ERROR_BAD_REQUEST, "disturb_kind"},
+      {"tilt over pi", [](execute_request& r) { r.disturb_kind = execute_request::DISTURB_TILT; r.disturb_max = 3.5; },
+       S::ERROR_BAD_REQUEST, "disturb_max must be in [0, 3.14159] rad, a tilt"},
       {"snapshot flags", [](execute_request& r) { r.snapshot_flags = 1 << 12; }, S::ERROR_BAD_REQUEST,
        "snapshot_flags"},
       {"snapshot size", [](execute_request& r) { r.snapshot_flags = 2; r.snapshot_width = 100000; },
@@ -241,6 +243,31 @@ TEST(Executor, BadFieldsAreErrorResultsThatNameThem) {
   const trial_result good = ex.execute(cylinder_request(m), ok.sink());
   EXPECT_EQ(good.status, S::OK) << good.message;
   EXPECT_TRUE(good.held);
+}
+
+TEST(Executor, ATiltAtRateZeroRunsAtTheTrialsDefaultRate) {
+  // disturb_rate 0 = the default rate: for the tilt the trial's 0.5 rad/s (not the torque's 0.2
+  // of TrialSettings). To 0.5 rad: 0.05 s of acceleration + 1 s of ramp + 0.5 s at the end.
+  const Mesh m = testutil::cylinder(0.03, 0.12);
+  execute_request r = cylinder_request(m);
+  r.disturb_kind = execute_request::DISTURB_TILT;
+  r.disturb_rate = 0;
+  r.disturb_max = 0.5;
+  SimExecutor ex(config());
+  Recorder rec;
+  const trial_result res = ex.execute(r, rec.sink());
+  ASSERT_EQ(res.status, S::OK) << res.message;
+  EXPECT_TRUE(res.held) << res.message;
+  double t0 = -1, t1 = -1;
+  for (const auto& a : rec.arm)
+    if (a.phase == execute_status::DISTURB) {
+      if (t0 < 0) t0 = a.sim_time_s;
+      t1 = a.sim_time_s;
+    }
+  ASSERT_GE(t0, 0) << "no arm_state in DISTURB";
+  EXPECT_NEAR(t1 - t0, 0.05 + 0.5 / TrialSettings::kTiltDefaultRate + 0.5, 0.05) << res.message;
+  EXPECT_DOUBLE_EQ(res.max_torque_sustained_nm, 0.5) << res.message;  // rad, for the tilt
+  EXPECT_NE(res.message.find("rad"), std::string::npos) << res.message;
 }
 
 TEST(Executor, AnOpenMeshIsRefusedBecauseItHasNoVolume) {

@@ -225,7 +225,7 @@ def test_the_fake_driver_replaces_the_simulator(tmp_path):
         name: fake
         trial: {grip_force_n: 10, hold_time_s: 1}
         objects:
-          - mesh: tokkuri
+          - mesh: pet_bottle_2
         """)
     run = str(tmp_path / "run")
     driver = f"{PY} {os.path.join(REPO, 'tests', 'python', 'fake_driver.py')} --heartbeat-period 0.2"

@@ -64,13 +64,21 @@ def test_expected_candidate_types(plans):
 
 def test_waist_grasps_sit_at_the_manifest_constrictions(plans):
     manifest, by, _ = plans
-    for name in ("pet_bottle_2", "squeeze_bottle", "tokkuri", "salt_shaker"):
+    for name in ("pet_bottle_2", "squeeze_bottle", "tokkuri"):
         heights = [c["z_m"] for c in manifest[name]["constrictions"]]
         hyp = valid(by[name], "hyperboloid")
         assert hyp, name
         best = hyp[0]  # sorted by rank
         z = best["position_m"][2]
         assert min(abs(z - h) for h in heights) < 0.012, (name, z, heights)
+    # The salt shaker's waist is 51 mm above the table: the planner finds its hyperboloid
+    # grasps there, but with a horizontal approach the PA10's wrist (link 6, 55 mm radius) would
+    # be in the table, so they are excluded as unreachable, saying so (docs/method.md 9).
+    waist = manifest["salt_shaker"]["constrictions"][0]["z_m"]
+    hyp = [c for c in by["salt_shaker"]["candidates"] if c["surface"] == "hyperboloid"]
+    assert hyp and all(abs(c["position_m"][2] - waist) < 0.012 for c in hyp)
+    assert not [c for c in hyp if c["status"] == "valid"]
+    assert any("arm link 6 would be" in c["reason"] and "into the table" in c["reason"] for c in hyp)
 
 
 def test_every_candidate_accounted_for(plans):

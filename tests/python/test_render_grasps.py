@@ -33,8 +33,11 @@ def plan(tmp_path_factory):
     subprocess.run([exe, "--json", out, "-q", *meshes], check=True, timeout=120)
     doc = json.loads(out.read_text())
     assert [o["name"] for o in doc] == OBJECTS
-    for o in doc:  # the pictures below expect both grasps
-        assert o["best_convex"] and o["best_constriction"], o["name"]
+    # The pictures below: the duck has both grasps; the tokkuri has a constriction grasp and no
+    # valid convex one (every convex grasp of its bulb puts the PA10's wrist into the table).
+    by = {o["name"]: o for o in doc}
+    assert by["duck"]["best_convex"] and by["duck"]["best_constriction"]
+    assert by["tokkuri"]["best_convex"] is None and by["tokkuri"]["best_constriction"]
     return out
 
 
@@ -67,12 +70,17 @@ def test_pictures(plan, tmp_path):
         w = img.shape[1]
         for side, panel in (("convex", img[:, : w // 2]), ("constriction", img[:, w // 2:])):
             nr, nb = red(panel).sum(), blue(panel).sum()
-            assert nr > 150 and nb > 150, f"{name} {side}: {nr} red, {nb} blue pixels"
             assert drawn(panel) > 0.06, f"{name} {side}: mostly blank"
+            if name == "tokkuri" and side == "convex":  # no grasp: the object without pads
+                # (the red "no valid grasp" text is there; no blue pad)
+                assert nb < 20, f"{name} {side}: a pad drawn for a missing grasp"
+                continue
+            assert nr > 150 and nb > 150, f"{name} {side}: {nr} red, {nb} blue pixels"
     sheet = load(tmp_path / "grasps.png")
     assert drawn(sheet) > 0.06
     h = sheet.shape[0]
-    for k, name in enumerate(OBJECTS):  # one row per object, pads in each row
+    for k, name in enumerate(OBJECTS):  # one row per object, pads in each row (the tokkuri's
+        # constriction grasp has them)
         row = sheet[k * h // 2:(k + 1) * h // 2]
         assert red(row).sum() > 40 and blue(row).sum() > 40, f"grasps.png row {name}"
     assert (tmp_path / "grasps.png").stat().st_size < 1.5e6
@@ -80,13 +88,13 @@ def test_pictures(plan, tmp_path):
 
 def test_missing_grasp_and_selection(plan, tmp_path):
     doc = json.loads(plan.read_text())
-    doc[0]["best_constriction"] = None
+    doc[1]["best_constriction"] = None  # the duck: it has both
     p = tmp_path / "partial.json"
     p.write_text(json.dumps(doc))
-    r = run(p, "--out", tmp_path, "--objects", OBJECTS[0])
+    r = run(p, "--out", tmp_path, "--objects", OBJECTS[1])
     assert r.returncode == 0, r.stderr
-    assert not (tmp_path / f"{OBJECTS[1]}_grasps.png").exists()  # not selected
-    img = load(tmp_path / f"{OBJECTS[0]}_grasps.png")
+    assert not (tmp_path / f"{OBJECTS[0]}_grasps.png").exists()  # not selected
+    img = load(tmp_path / f"{OBJECTS[1]}_grasps.png")
     w = img.shape[1]
     left, right = img[:, : w // 2], img[:, w // 2:]
     assert red(left).sum() > 150 and blue(left).sum() > 150

@@ -704,21 +704,47 @@ PlanResult Planner::plan(const PlanRequest& request) {
       }
     }
 
-    // Reach.
+    // Reach: IK at the grasp pose and at the pre-grasp pose (the grasp pose moved back along
+    // -z of G by the approach distance, where the simulator starts the approach), the latter
+    // from the grasp solution. With the table, the arm's links must clear it at both poses.
     if (S.check_reach) {
       t0 = Clock::now();
       IkRequest ik;
       ik.X_WT = S.X_WO * pc.X_OG;
       ik.X_FT = G.X_FG();
       ik.seed = S.seed;
+      if (S.support_plane) ik.floor_z = S.support_plane_height;
       const IkResult ir = solve_ik(S.arm, ik);
-      ms_reach += since(t0);
       pc.reach_checked = true;
       pc.reachable = ir.ok;
       pc.ik_joints = ir.q;
       pc.ik_limit_margin = ir.limit_margin_rad;
+      // The arm's clearance of a solution, or of the refused one least into the table (not of a
+      // failed attempt that never reached the pose).
+      const auto note_clearance = [&pc](const IkResult& r) {
+        if ((r.ok || r.floor_refused > 0) && r.floor_clearance_m < pc.arm_clearance) {
+          pc.arm_clearance = r.floor_clearance_m;
+          pc.arm_clearance_link = r.floor_link;
+        }
+      };
+      note_clearance(ir);
       if (!ir.ok) {
-        exclude(CandidateStatus::kUnreachable, "PA10: " + ir.reason);
+        ms_reach += since(t0);
+        exclude(CandidateStatus::kUnreachable, "PA10 at the grasp pose: " + ir.reason);
+        continue;
+      }
+      IkRequest pre = ik;
+      pre.X_WT = ik.X_WT * Eigen::Translation3d(0, 0, -G.approach.distance_m);
+      pre.preferred = ir.q;
+      const IkResult pr = solve_ik(S.arm, pre);
+      ms_reach += since(t0);
+      pc.pregrasp_joints = pr.q;
+      note_clearance(pr);
+      if (!pr.ok) {
+        pc.reachable = false;
+        exclude(CandidateStatus::kUnreachable, "PA10 at the pre-grasp pose (" +
+                                                   num(G.approach.distance_m * 1e3, 3) +
+                                                   " mm back along the approach): " + pr.reason);
         continue;
       }
     }

@@ -1,9 +1,10 @@
 // Stage 10, the planner: one call PlanRequest -> PlanResult that runs stages 1-9 for an object
 // (DESIGN.md section 3): approximation at several error levels (clustering cached per mesh
 // hash), bounded surfaces and constrictions, candidates, stroke and collision exclusion, hand
-// fit, contact and stability, reach; then ranks the candidates. Every candidate is returned
-// with its status and the numbers that explain its rank or its exclusion; nothing is dropped
-// silently. Deterministic for a given input and seed.
+// fit, contact and stability, reach (PA10 IK at the grasp and the pre-grasp pose; with the
+// support plane on, the arm's link capsules must clear it at both); then ranks the
+// candidates. Every candidate is returned with its status and the numbers that explain its
+// rank or its exclusion; nothing is dropped silently. Deterministic for a given input and seed.
 //
 // Ranking: valid candidates by stability index (descending); ties (within 1e-9 m) by clearance
 // (descending), then by IK joint-limit margin (descending), then by generation order.
@@ -21,6 +22,7 @@
 #include <Eigen/Geometry>
 
 #include <array>
+#include <cmath>
 #include <cstdint>
 #include <map>
 #include <memory>
@@ -124,8 +126,17 @@ struct PlanCandidate {
   int collision_flags = 0;         // 1 object, 2 support, 4 approach
   bool reachable = false;
   bool reach_checked = false;
-  JointVector ik_joints = JointVector::Zero();
+  JointVector ik_joints = JointVector::Zero();  // at the grasp pose
   double ik_limit_margin = 0.0;    // rad
+  /// At the pre-grasp pose (the grasp pose moved back by the gripper's approach distance along
+  /// -z of G), solved from ik_joints.
+  JointVector pregrasp_joints = JointVector::Zero();
+  /// With the table and the reach check: the arm's smallest link clearance above the table
+  /// (arm_table_clearance) over the grasp and pre-grasp configurations, m (negative: into it),
+  /// and its 1-based link; for a pose refused for the table, of the solution least into it;
+  /// +infinity and 0 when not checked or no IK solution was found.
+  double arm_clearance = INFINITY;
+  int arm_clearance_link = 0;
   bool handfit_converged = false;
   double handfit_residual = 0.0;   // m
   int handfit_iterations = 0;

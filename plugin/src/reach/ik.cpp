@@ -86,6 +86,13 @@ void check_request(const IkRequest& r) {
   if (r.preferred && !r.preferred->allFinite()) {
     throw std::invalid_argument("solve_ik: preferred configuration is not finite");
   }
+  if (r.floor_z && !std::isfinite(*r.floor_z)) {
+    throw std::invalid_argument("solve_ik: floor_z is not finite");
+  }
+  if (!(r.floor_margin >= 0) || !std::isfinite(r.floor_margin)) {
+    throw std::invalid_argument("solve_ik: floor_margin must be >= 0 and finite, got " +
+                                std::to_string(r.floor_margin));
+  }
 }
 
 // Uniform in [0, 1) from the top 53 bits of one mt19937_64 draw (the engine's output is fixed
@@ -273,22 +280,42 @@ IkResult solve_ik(const ArmModel& arm, const IkRequest& request) {
   };
 
   bool have_best = false;
-  Solver::Run best;             // best converged run
+  Solver::Run best;             // best converged run (clear of the floor, if one is set)
   Solver::Run closest;          // lowest residual when none converged
   int closest_index = -1, best_index = -1;
   double closest_cost = std::numeric_limits<double>::infinity();
+  bool have_refused = false;    // with a floor: converged, but a link below the floor + margin
+  Solver::Run least_into;       // ... the one with the largest clearance
+  ArmClearance least_into_cl, best_cl;
+  int least_into_index = -1, accepted = 0;
   for (int k = 0; k < request.num_seeds; ++k) {
     const Solver::Run r = s.run(seed_at(k));
     result.iterations += r.iterations;
     result.seeds_tried = k + 1;
     if (r.ok) {
       ++result.solutions_found;
+      ArmClearance cl;
+      if (request.floor_z) {
+        cl = arm_table_clearance(arm, r.q, *request.floor_z);
+        if (!(cl.clearance_m >= request.floor_margin)) {
+          ++result.floor_refused;
+          if (!have_refused || cl.clearance_m > least_into_cl.clearance_m) {
+            least_into = r;
+            least_into_cl = cl;
+            least_into_index = k;
+            have_refused = true;
+          }
+          continue;  // another seed may find a clear branch
+        }
+      }
+      ++accepted;
       if (!have_best || better(r.q, best.q)) {
         best = r;
+        best_cl = cl;
         best_index = k;
         have_best = true;
       }
-      if (result.solutions_found >= request.solutions_to_compare) break;
+      if (accepted >= request.solutions_to_compare) break;
     } else if (r.e.squaredNorm() < closest_cost) {
       closest_cost = r.e.squaredNorm();
       closest = r;
@@ -296,14 +323,32 @@ IkResult solve_ik(const ArmModel& arm, const IkRequest& request) {
     }
   }
 
-  const Solver::Run& chosen = have_best ? best : closest;
+  const Solver::Run& chosen = have_best ? best : have_refused ? least_into : closest;
   result.ok = have_best;
   result.q = chosen.q;
-  result.seed_index = have_best ? best_index : closest_index;
+  result.seed_index = have_best ? best_index : have_refused ? least_into_index : closest_index;
   result.position_error_m = chosen.e.head<3>().norm();
   result.rotation_error_rad = chosen.e.tail<3>().norm() / kIkRotationScale;
   result.limit_margin_rad = limit_margin(arm, chosen.q);
-  if (!have_best) {
+  if (request.floor_z) {
+    const ArmClearance cl = have_best      ? best_cl
+                            : have_refused ? least_into_cl
+                                           : arm_table_clearance(arm, chosen.q, *request.floor_z);
+    result.floor_clearance_m = cl.clearance_m;
+    result.floor_link = cl.link;
+  }
+  if (!have_best && have_refused) {
+    const double c = least_into_cl.clearance_m;
+    const std::string where = "arm link " + std::to_string(least_into_cl.link) + " would be ";
+    const std::string floor = " (floor z " + fmt(*request.floor_z) + " m)";
+    result.reason = c < 0 ? where + fmt(-c * 1000, 1) + " mm into the table" + floor
+                          : where + "only " + fmt(c * 1000, 1) + " mm above the table, less than the " +
+                                fmt(request.floor_margin * 1000, 1) + " mm margin" + floor;
+    result.reason += (c < 0 ? ", the least of the " : ", the clearest of the ") +
+                     std::to_string(result.floor_refused) + " IK solutions found in " +
+                     std::to_string(result.seeds_tried) + " seeds" +
+                     (c < 0 ? " (all hit it)" : " (all within the margin)");
+  } else if (!have_best) {
     result.reason = "no solution within joint limits after " + std::to_string(result.seeds_tried) +
                     " seeds (" + std::to_string(result.iterations) +
                     " iterations); best residual " + fmt(result.position_error_m * 1000, 2) +

@@ -2,7 +2,9 @@
 
 #include <nlohmann/json.hpp>
 
+#include <algorithm>
 #include <cmath>
+#include <limits>
 #include <fstream>
 #include <sstream>
 
@@ -40,6 +42,7 @@ ArmModel build_pa10() {
     j.upper = deg(limits[i]);
   }
   arm.flange_offset = Eigen::Vector3d::Zero();
+  arm.link_radius_m = kPa10LinkRadii;
   arm.default_placement.table_top_z = 0.10;
   arm.default_placement.X_WO = Eigen::Isometry3d(Eigen::Translation3d(0.75, 0.0, 0.10));
   return arm;
@@ -100,6 +103,16 @@ void check_model(const ArmModel& arm, const std::string& src) {
     }
   }
   if (!finite(arm.flange_offset)) fail(src, "flange.offset_m", "not finite");
+  for (int i = 0; i < kArmJoints; ++i) {
+    const double r = arm.link_radius_m[i];
+    const std::string f = "link_radius_m[" + std::to_string(i) + "]";
+    if (!std::isfinite(r)) fail(src, f, "not finite");
+    if (r < 0) {
+      std::ostringstream s;
+      s << "must be >= 0, got " << r;
+      fail(src, f, s.str());
+    }
+  }
   const Eigen::Isometry3d& X = arm.default_placement.X_WO;
   if (!std::isfinite(arm.default_placement.table_top_z) || !X.matrix().allFinite()) {
     fail(src, "default_placement", "not finite");
@@ -176,6 +189,17 @@ ArmModel load_arm(const std::string& path) {
       vec3(src, member(src, member(src, doc, "", "flange"), "flange", "offset_m"),
            "flange.offset_m");
 
+  {
+    // Required like every other key: a silent default would give another arm the PA10's radii.
+    const json& lr = member(src, doc, "", "link_radius_m");
+    if (!lr.is_array() || lr.size() != static_cast<std::size_t>(kArmJoints)) {
+      fail(src, "link_radius_m", "expected an array of " + std::to_string(kArmJoints) + " numbers (m)");
+    }
+    for (int i = 0; i < kArmJoints; ++i) {
+      arm.link_radius_m[i] = number(src, lr[static_cast<std::size_t>(i)], "link_radius_m[" + std::to_string(i) + "]");
+    }
+  }
+
   const json& pl = member(src, doc, "", "default_placement");
   const std::string pf = "default_placement";
   arm.default_placement.table_top_z =
@@ -203,6 +227,33 @@ std::array<Eigen::Isometry3d, kArmJoints + 1> joint_frames(const ArmModel& arm,
   }
   X[kArmJoints] = cur * Eigen::Translation3d(arm.flange_offset);
   return X;
+}
+
+ArmClearance arm_table_clearance(const ArmModel& arm, const JointVector& q, double table_top_z) {
+  if (!q.allFinite()) throw std::invalid_argument("arm_table_clearance: q is not finite");
+  if (!std::isfinite(table_top_z)) {
+    throw std::invalid_argument("arm_table_clearance: table_top_z is not finite");
+  }
+  const auto X = joint_frames(arm, q);
+  ArmClearance c;
+  c.per_link.fill(std::numeric_limits<double>::infinity());
+  for (int i = kFirstTableLink - 1; i < kArmJoints; ++i) {
+    // As sim/src/trial.cpp builds link i + 1's capsule: from J_(i+1) along the next offset.
+    const Eigen::Vector3d next = i + 1 < kArmJoints ? arm.joints[i + 1].offset : arm.flange_offset;
+    const double L = next.norm();
+    if (!(L > 1e-9)) continue;
+    const double r = arm.link_radius_m[i];
+    const double cyl = std::max(1e-3, L - 2 * r > 0 ? L - 2 * r : 1e-3);  // ODE capsule length
+    const Eigen::Vector3d dir_W = X[i].linear() * (next / L);
+    const double mid_z = (X[i] * (0.5 * next)).z();
+    const double bottom = mid_z - 0.5 * cyl * std::abs(dir_W.z()) - r;
+    c.per_link[i] = bottom - table_top_z;
+    if (c.per_link[i] < c.clearance_m) {
+      c.clearance_m = c.per_link[i];
+      c.link = i + 1;
+    }
+  }
+  return c;
 }
 
 Eigen::Isometry3d forward_kinematics(const ArmModel& arm, const JointVector& q) {

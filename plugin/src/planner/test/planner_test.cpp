@@ -2,14 +2,19 @@
 // convex ones; results are deterministic and the clustering is cached per mesh hash; the
 // support plane excludes approaches from below and a finger that would hit the neighbouring
 // surface is excluded (Fig. 3); bad requests throw with their messages; an object with no
-// usable surface gives an empty plan with its reason.
+// usable surface gives an empty plan with its reason; on the bundled tokkuri no valid candidate
+// puts an arm link into the table (the floor check).
 #include "planner/planner.hpp"
 
 #include "testing/shapes.hpp"
 
 #include <gtest/gtest.h>
 
+#include <algorithm>
 #include <cmath>
+#include <regex>
+#include <string>
+#include <vector>
 
 namespace quadgrasp {
 namespace {
@@ -252,6 +257,71 @@ TEST(Planner, BadRequestsThrowWithTheirMessages) {
   r = req;
   r.mesh = nullptr;
   expect_plan_error(r, "no mesh");
+}
+
+// The bundled tokkuri at the default placement, as quadgrasp_plan stands it (lowest point on
+// the table top), default settings. Its low side grasps with a horizontal approach put the
+// wrist (arm link 6, a 55 mm capsule along the approach) into the table, which the simulator
+// found; with the floor check none of them is valid, and each is excluded as unreachable
+// naming the link and the pose.
+TEST(Planner, TokkuriValidCandidatesKeepTheArmAboveTheTable) {
+  const Mesh loaded = load_mesh(std::string(QG_SOURCE_DIR) + "/models/objects/tokkuri.ply");
+  std::vector<Eigen::Vector3d> v = loaded.vertices;
+  double zmin = INFINITY;
+  for (const auto& p : v) zmin = std::min(zmin, p.z());
+  for (auto& p : v) p.z() -= zmin;
+  const Mesh mesh = build_mesh(std::move(v), loaded.triangles, "tokkuri");
+  Planner planner;
+  PlanRequest req;
+  req.mesh = &mesh;
+  const PlannerSettings& S = req.settings;
+  const PlanResult r = planner.plan(req);
+  ASSERT_EQ(r.status, PlanStatus::kOk) << r.message;
+  ASSERT_GT(r.valid, 0);
+  const double table = S.support_plane_height;
+  int valid = 0, floor_refused = 0;
+  for (const PlanCandidate& c : r.candidates) {
+    if (c.status == CandidateStatus::kValid) {
+      ++valid;
+      ASSERT_TRUE(c.reach_checked && c.reachable);
+      const ArmClearance g = arm_table_clearance(S.arm, c.ik_joints, table);
+      const ArmClearance pre = arm_table_clearance(S.arm, c.pregrasp_joints, table);
+      EXPECT_GE(g.clearance_m, 0.0) << "#" << c.id << ": link " << g.link;
+      EXPECT_GE(pre.clearance_m, 0.0) << "#" << c.id << ": link " << pre.link;
+      EXPECT_EQ(c.arm_clearance, std::min(g.clearance_m, pre.clearance_m)) << c.id;
+      // The pre-grasp configuration is the grasp pose moved back along -z of G.
+      const Eigen::Isometry3d X_WG = S.X_WO * c.X_OG;
+      const Eigen::Isometry3d X_pre = forward_kinematics(S.arm, c.pregrasp_joints) * S.gripper.X_FG();
+      EXPECT_LT((X_pre.translation() - (X_WG * Eigen::Vector3d(0, 0, -S.gripper.approach.distance_m))).norm(), 2e-4)
+          << c.id;
+      // A grasp point less than link 6's radius above the table with a horizontal approach
+      // cannot be valid (the wrist lies along the approach at the grasp height).
+      const double h = X_WG.translation().z() - table;
+      if (std::abs(X_WG.linear().col(2).z()) < 0.05) {
+        EXPECT_GE(h, S.arm.link_radius_m[5] - 1e-3) << c.id;
+      }
+    } else if (c.status == CandidateStatus::kUnreachable && c.reason.find("into the table") != std::string::npos) {
+      ++floor_refused;
+      EXPECT_TRUE(std::regex_search(c.reason, std::regex("^PA10 at the (grasp pose|pre-grasp pose \\(100 mm back "
+                                                         "along the approach\\)): arm link [3-7] would be [0-9.]+ mm "
+                                                         "into the table \\(floor z 0\\.100 m\\)")))
+          << c.reason;
+      EXPECT_LT(c.arm_clearance, 0.0) << c.id;
+      EXPECT_FALSE(c.reachable);
+    }
+  }
+  EXPECT_EQ(valid, r.valid);
+  EXPECT_GT(floor_refused, 0);  // the low side grasps, valid before the floor check
+  EXPECT_EQ(static_cast<int>(r.candidates.size()), r.generated);  // nothing dropped
+  RecordProperty("valid", r.valid);
+  RecordProperty("floor_refused", floor_refused);
+  // Without the table the same grasps are not refused for it.
+  req.settings.support_plane = false;
+  const PlanResult nt = planner.plan(req);
+  for (const PlanCandidate& c : nt.candidates) {
+    EXPECT_EQ(c.reason.find("into the table"), std::string::npos) << c.reason;
+    EXPECT_EQ(c.arm_clearance, INFINITY);
+  }
 }
 
 TEST(Planner, NoUsableSurfaceIsAnEmptyPlanWithItsReason) {

@@ -2,7 +2,9 @@
 // rotations, the tool Jacobian against finite differences, the IK round trip over 100 seeded
 // random configurations (>= 97 must succeed, OMPL habit), limits, reach refusals, determinism,
 // bad input with its messages, models/pa10.json against the built-in model and broken copies of
-// it, and grasps of a bottle at the default placement.
+// it, grasps of a bottle at the default placement, and the floor check (the links' capsules
+// against the table: clearance by hand, a target only reachable through the table refused, the
+// clear one of two branches returned).
 #include "reach/pa10.hpp"
 
 #include <gtest/gtest.h>
@@ -12,6 +14,7 @@
 #include <cstdint>
 #include <filesystem>
 #include <fstream>
+#include <limits>
 #include <random>
 #include <regex>
 #include <string>
@@ -345,6 +348,150 @@ TEST(Pa10Ik, BadInputThrowsWithItsMessage) {
   }
 }
 
+// ---- the arm against the table (floor) ----
+
+TEST(Pa10Floor, ClearanceMatchesAHandComputation) {
+  const ArmModel arm = pa10_default();
+  const double inf = std::numeric_limits<double>::infinity();
+  // Straight up: every checked capsule spans joint to joint (or is a ball at the midpoint),
+  // the lowest is link 3 starting at J3 (z 0.595).
+  ArmClearance c = arm_table_clearance(arm, JointVector::Zero(), 0.1);
+  EXPECT_EQ(c.link, 3);
+  EXPECT_NEAR(c.clearance_m, 0.595 - 0.1, 1e-12);
+  // Links 1, 2 exempt, link 7 (zero length) has no capsule.
+  EXPECT_EQ(c.per_link[0], inf);
+  EXPECT_EQ(c.per_link[1], inf);
+  EXPECT_EQ(c.per_link[6], inf);
+  // Link 6 (J6 at 1.265, 80 mm, r 55 mm): an ODE capsule of cylinder length 1 mm at the
+  // midpoint 1.305: bottom 1.305 - 0.0005 - 0.055.
+  EXPECT_NEAR(c.per_link[5], 1.305 - 0.0005 - 0.055 - 0.1, 1e-12);
+
+  // Shoulder at 45 deg, elbow at 90 deg: the upper arm along (0, -s, s), the forearm and the
+  // wrist along (0, -s, -s), s = sqrt(1/2); J2 at z 0.315. A link's capsule bottom is its
+  // midpoint's z minus half its cylinder along z minus its radius.
+  const double s = std::sqrt(0.5);
+  c = arm_table_clearance(arm, deg_q(0, 45, 0, 90, 0, 0, 0), 0.1);
+  const double j4 = 0.315 + 0.45 * s;                                 // elbow height
+  const double l3 = 0.315 + s * (0.28 + 0.085) - s * 0.015 - 0.07;    // L 0.17, r 0.07
+  const double l4 = j4 - s * 0.125 - s * 0.06 - 0.065;                // L 0.25, r 0.065
+  const double l5 = j4 - s * 0.375 - s * 0.065 - 0.06;                // L 0.25, r 0.06
+  const double l6 = j4 - s * 0.54 - s * 0.0005 - 0.055;               // L 0.08, r 0.055
+  EXPECT_NEAR(c.per_link[2], l3 - 0.1, 1e-12);
+  EXPECT_NEAR(c.per_link[3], l4 - 0.1, 1e-12);
+  EXPECT_NEAR(c.per_link[4], l5 - 0.1, 1e-12);
+  EXPECT_NEAR(c.per_link[5], l6 - 0.1, 1e-12);
+  EXPECT_EQ(c.link, 6);
+  EXPECT_NEAR(c.clearance_m, l6 - 0.1, 1e-12);
+  EXPECT_NEAR(c.clearance_m, 0.09601, 1e-5);  // the numbers worked out by hand
+  // A floor above the wrist: negative, the same link.
+  c = arm_table_clearance(arm, deg_q(0, 45, 0, 90, 0, 0, 0), 0.25);
+  EXPECT_EQ(c.link, 6);
+  EXPECT_NEAR(c.clearance_m, l6 - 0.25, 1e-12);
+  // The radii are the model's: thinner links, more clearance.
+  ArmModel thin = arm;
+  thin.link_radius_m.fill(0.01);
+  EXPECT_NEAR(arm_table_clearance(thin, deg_q(0, 45, 0, 90, 0, 0, 0), 0.1).per_link[5],
+              j4 - s * 0.54 - s * 0.03 - 0.01 - 0.1, 1e-12);  // L - 2r = 60 mm now
+  EXPECT_THROW(arm_table_clearance(arm, JointVector::Zero(), std::nan("")), std::invalid_argument);
+  EXPECT_THROW(arm_table_clearance(arm, JointVector::Constant(std::nan("")), 0.1), std::invalid_argument);
+}
+
+// A side grasp 38 mm above the table with a horizontal approach (the tokkuri's best convex
+// grasp before the floor check): the wrist link 6 lies along the approach at the grasp height,
+// a 55 mm capsule: 17 mm into the table on every branch.
+TEST(Pa10Floor, TargetReachableOnlyWithTheWristInTheTableIsRefused) {
+  const ArmModel arm = pa10_default();
+  const double table = arm.default_placement.table_top_z;
+  IkRequest req;
+  req.X_FT = tool(0.14);
+  req.X_WT = grasp_pose(arm.default_placement.X_WO * Eigen::Vector3d(0, 0, 0.038),
+                        Eigen::Vector3d::UnitX(), false);
+  const IkResult free = solve_ik(arm, req);
+  ASSERT_TRUE(free.ok) << free.reason;  // reachable when the table is ignored
+  EXPECT_EQ(free.floor_refused, 0);
+  EXPECT_EQ(free.floor_clearance_m, std::numeric_limits<double>::infinity());
+  EXPECT_NEAR(arm_table_clearance(arm, free.q, table).clearance_m, -0.017, 1e-4);
+  req.floor_z = table;
+  const IkResult r = solve_ik(arm, req);
+  EXPECT_FALSE(r.ok);
+  EXPECT_TRUE(std::regex_search(
+      r.reason, std::regex("^arm link 6 would be 1[67]\\.[0-9] mm into the table \\(floor z 0\\.100 m\\), the least "
+                           "of the [0-9]+ IK solutions found in 24 seeds \\(all hit it\\)$")))
+      << r.reason;
+  EXPECT_GE(r.floor_refused, 1);
+  EXPECT_EQ(r.floor_refused, r.solutions_found);
+  EXPECT_EQ(r.seeds_tried, 24);  // it kept trying
+  EXPECT_EQ(r.floor_link, 6);
+  EXPECT_NEAR(r.floor_clearance_m, -0.017, 2e-4);  // 17 mm, less what the IK tolerances allow
+  EXPECT_TRUE(arm.within_limits(r.q));
+  double dp, dr;
+  tool_errors(arm, r.q, req.X_FT, req.X_WT, &dp, &dr);  // q: the least-into converged solution
+  EXPECT_LE(dp, req.position_tolerance);
+  // 62 mm higher the wrist clears the table by 45 mm.
+  req.X_WT.translation().z() += 0.062;
+  const IkResult up = solve_ik(arm, req);
+  ASSERT_TRUE(up.ok) << up.reason;
+  EXPECT_GE(up.floor_clearance_m, 0.0);
+  EXPECT_NEAR(up.floor_clearance_m, arm_table_clearance(arm, up.q, table).clearance_m, 1e-15);
+  // A margin: with the floor 5 mm below the wrist capsule and a 10 mm margin, refused too.
+  req.X_WT.translation().z() -= 0.062;
+  req.floor_z = table - 0.022;
+  req.floor_margin = 0.01;
+  const IkResult m = solve_ik(arm, req);
+  EXPECT_FALSE(m.ok);
+  EXPECT_TRUE(std::regex_search(m.reason, std::regex("^arm link [3-7] would be only [0-9.]+ mm above the table, "
+                                                     "less than the 10\\.0 mm margin \\(floor z 0\\.078 m\\), "
+                                                     "the clearest of the [0-9]+ IK solutions found in 24 "
+                                                     "seeds \\(all within the margin\\)$")))
+      << m.reason;
+  EXPECT_LT(m.floor_clearance_m, 0.01);
+  EXPECT_GE(m.floor_clearance_m, 0.0);
+}
+
+// Two branches of the same tool pose: the upper arm horizontal (link 3 low, 245 mm above the
+// base) and others with the elbow up. With a floor at 0.27 m and the low one preferred, the
+// solver refuses it and returns a clear one.
+TEST(Pa10Floor, OfTwoBranchesTheOneClearOfTheFloorIsReturned) {
+  const ArmModel arm = pa10_default();
+  const JointVector low = deg_q(0, 90, 0, -90, 0, 0, 0);
+  ASSERT_NEAR(arm_table_clearance(arm, low, 0.27).clearance_m, 0.315 - 0.07 - 0.27, 1e-12);
+  EXPECT_EQ(arm_table_clearance(arm, low, 0.27).link, 3);
+  IkRequest req;
+  req.X_FT = tool(0.14);
+  req.X_WT = forward_kinematics(arm, low) * req.X_FT;
+  req.preferred = low;
+  const IkResult free = solve_ik(arm, req);
+  ASSERT_TRUE(free.ok) << free.reason;
+  EXPECT_EQ(free.seed_index, 0);
+  EXPECT_LT((free.q - low).norm(), 1e-9);  // without a floor: the preferred branch
+  req.floor_z = 0.27;
+  const IkResult r = solve_ik(arm, req);
+  ASSERT_TRUE(r.ok) << r.reason;
+  EXPECT_GE(r.floor_refused, 1);  // the preferred seed's solution
+  EXPECT_GT(r.seed_index, 0);
+  EXPECT_GT((r.q - low).norm(), 0.5);
+  EXPECT_GE(r.floor_clearance_m, 0.0);
+  const ArmClearance c = arm_table_clearance(arm, r.q, 0.27);
+  EXPECT_EQ(c.clearance_m, r.floor_clearance_m);
+  EXPECT_EQ(c.link, r.floor_link);
+  EXPECT_TRUE(arm.within_limits(r.q));
+  double dp, dr;
+  tool_errors(arm, r.q, req.X_FT, req.X_WT, &dp, &dr);
+  EXPECT_LE(dp, req.position_tolerance);
+  EXPECT_LE(dr, req.rotation_tolerance);
+  EXPECT_TRUE(r.reason.empty());
+  // Deterministic.
+  const IkResult again = solve_ik(arm, req);
+  EXPECT_TRUE(again.q == r.q);
+  EXPECT_EQ(again.seed_index, r.seed_index);
+  // Bad floor input.
+  req.floor_z = std::nan("");
+  EXPECT_THROW(solve_ik(arm, req), std::invalid_argument);
+  req.floor_z = 0.27;
+  req.floor_margin = -0.001;
+  EXPECT_THROW(solve_ik(arm, req), std::invalid_argument);
+}
+
 // ---- the arm file ----
 
 TEST(Pa10File, LoadsAndEqualsTheBuiltInModel) {
@@ -360,6 +507,17 @@ TEST(Pa10File, LoadsAndEqualsTheBuiltInModel) {
     EXPECT_NEAR(f.joints[i].upper, d.joints[i].upper, 1e-15) << i;
   }
   EXPECT_EQ(f.flange_offset, d.flange_offset);
+  EXPECT_EQ(f.link_radius_m, d.link_radius_m);
+  EXPECT_EQ(d.link_radius_m, kPa10LinkRadii);
+  // The simulator's capsules (sim/config/physics.json arm.link_radius_m) are the same.
+  {
+    std::ifstream in(std::string(QG_SOURCE_DIR) + "/sim/config/physics.json");
+    ASSERT_TRUE(in) << "sim/config/physics.json";
+    const nlohmann::json phys = nlohmann::json::parse(in);
+    ASSERT_EQ(phys["arm"]["link_radius_m"].size(), 7u);
+    for (int i = 0; i < kArmJoints; ++i)
+      EXPECT_EQ(phys["arm"]["link_radius_m"][i].get<double>(), f.link_radius_m[i]) << i;
+  }
   EXPECT_NEAR(f.default_placement.table_top_z, d.default_placement.table_top_z, 1e-15);
   EXPECT_TRUE(f.default_placement.X_WO.isApprox(d.default_placement.X_WO, 1e-15));
   EXPECT_NEAR(d.joints[3].upper, rad(137), 1e-15);
@@ -441,6 +599,18 @@ TEST_F(Pa10BrokenFile, MissingFieldsAndBadValues) {
   d = doc_;
   d.erase("flange");
   expect_error(write("flange.json", d.dump()), ": flange: missing");
+  d = doc_;
+  d.erase("link_radius_m");  // required: no silent PA10 default for a hand-made model
+  expect_error(write("norad.json", d.dump()), ": link_radius_m: missing$");
+  d = doc_;
+  d["link_radius_m"].erase(6);
+  expect_error(write("rad6.json", d.dump()), "link_radius_m: expected an array of 7 numbers");
+  d = doc_;
+  d["link_radius_m"][3] = -0.01;
+  expect_error(write("radneg.json", d.dump()), "link_radius_m\\[3\\]: must be >= 0, got -0\\.01$");
+  d = doc_;
+  d["link_radius_m"][2] = "0.07";
+  expect_error(write("radstr.json", d.dump()), "link_radius_m\\[2\\]: expected a number, got string");
   d = doc_;
   d["default_placement"]["object_position_m"][2] = 0.5;
   expect_error(write("float.json", d.dump()),

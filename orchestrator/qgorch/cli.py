@@ -52,8 +52,31 @@ def _reexec_in_private_bus(argv):
     sys.exit(rc if rc != 125 else EXIT_SETUP)
 
 
+def _join_up(args, raw_argv):
+    """Re-execute this command inside the network namespace of the bus `quadgrasp up` made."""
+    sp = _state_path(args)
+    if not os.path.exists(sp):
+        _die(f"--join: nothing is up ({sp} does not exist): run `quadgrasp up` first", EXIT_FAIL)
+    st = json.load(open(sp))
+    if not _pid_alive(st.get("pid", -1)):
+        _die(f"--join: the serve process {st.get('pid')} is gone; `quadgrasp down` clears the state", EXIT_FAIL)
+    env = dict(os.environ)
+    env["PYTHONPATH"] = os.pathsep.join([os.path.join(paths.REPO, "orchestrator"),
+                                         os.path.join(paths.build_dir(), "lcmtypes", "python"),
+                                         env.get("PYTHONPATH", "")]).rstrip(os.pathsep)
+    env.update(st.get("env", {}))
+    env["QG_ORCH_JOINED"] = "1"
+    signal.signal(signal.SIGINT, signal.SIG_IGN)
+    sys.exit(subprocess.call(["nsenter", f"--net=/proc/{st['pid']}/ns/net", "--", sys.executable, "-m",
+                              "qgorch.cli", *raw_argv], env=env))
+
+
 def _bus_context(args, raw_argv):
     """(lcm_url or None, own_processes). Re-executes inside a private bus when needed."""
+    if getattr(args, "join", False):
+        if os.environ.get("QG_ORCH_JOINED") != "1":
+            _join_up(args, raw_argv)
+        return None, False  # the processes `up` started serve this run
     if args.lcm_url:
         return args.lcm_url, bool(args.start)
     if not _inside_private_bus():
@@ -284,7 +307,9 @@ def cmd_serve(args, raw_argv):
     with PlannerClient(lcm_url=args.lcm_url) as c:
         sup.wait_ready(c)
         st = {"pid": os.getpid(), "ready": True, "planner": sup.instance("planner"), "sim": sup.instance("sim"),
-              "bus": args.lcm_url or "a private bus (scripts/privbus)", "netns": f"/proc/{os.getpid()}/ns/net"}
+              "bus": args.lcm_url or "a private bus (scripts/privbus)", "netns": f"/proc/{os.getpid()}/ns/net",
+              "env": {k: os.environ[k] for k in ("QG_PRIVBUS", "QG_PRIVBUS_NETNS", "LCM_DEFAULT_URL")
+                      if k in os.environ}}
         with open(sp + ".tmp", "w") as f:
             json.dump(st, f)
         os.replace(sp + ".tmp", sp)
@@ -325,19 +350,25 @@ def cmd_down(args, raw_argv):
 
 def cmd_status(args, raw_argv):
     """The processes heard on the bus (heartbeats for 2.5 s): the one `up` made, or --lcm-url's."""
-    if not args.lcm_url and not _inside_private_bus():
-        sp = _state_path(args)
+    sp = _state_path(args)
+    if not args.lcm_url and (os.path.exists(sp) or not _inside_private_bus()):
         if not os.path.exists(sp):
             _die(f"nothing is up ({sp} does not exist); for another bus pass --lcm-url", EXIT_FAIL)
         st = json.load(open(sp))
         if not _pid_alive(st.get("pid", -1)):
             _die(f"the serve process {st.get('pid')} is gone; `quadgrasp down` clears the state", EXIT_FAIL)
+        try:
+            same = os.readlink(f"/proc/{st['pid']}/ns/net") == os.readlink("/proc/self/ns/net")
+        except OSError:
+            same = False
+        if same:
+            return cmd_status_here(args, raw_argv)
         # Join the private bus's namespace to listen there.
         env = dict(os.environ)
         env["PYTHONPATH"] = os.pathsep.join([os.path.join(paths.REPO, "orchestrator"),
                                              os.path.join(paths.build_dir(), "lcmtypes", "python"),
                                              env.get("PYTHONPATH", "")]).rstrip(os.pathsep)
-        env["QG_PRIVBUS"] = "1"
+        env.update(st.get("env", {}))  # the private bus's markers and URL, as its processes have them
         rc = subprocess.call(["nsenter", f"--net=/proc/{st['pid']}/ns/net", "--", sys.executable, "-m",
                               "qgorch.cli", "_status_here"], env=env)
         return rc
@@ -373,6 +404,8 @@ def build_parser():
 
     def run_opts(p):
         bus_opts(p)
+        p.add_argument("--join", action="store_true", help="use the bus and processes `quadgrasp up` started")
+        p.add_argument("--state-dir", default=os.path.join(os.path.expanduser("~"), ".cache", "quadgrasp"))
         p.add_argument("--out", default="runs", help="folder of the run folders (default ./runs)")
         p.add_argument("--run", help="the run folder itself (default OUT/NAME-TIME)")
         p.add_argument("--resume", action="store_true", help="continue the latest (or --run) run of this script, "

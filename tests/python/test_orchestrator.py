@@ -237,3 +237,37 @@ def test_the_fake_driver_replaces_the_simulator(tmp_path):
         assert r["status"] == "OK" and r["held"], r
         assert "fake trial" in r["message"] and r["executor"].startswith("qg-sim-")
         assert os.path.isfile(os.path.join(run, r["images"]["LIFT"]))
+
+
+def test_up_status_join_down(tmp_path):
+    """`up` leaves a planner and a simulator running on a bus of their own; `status` lists
+    them; `trial --join` runs on them (meshes sent inline); `down` stops them."""
+    state = str(tmp_path / "state")
+    up = quadgrasp("up", "--state-dir", state, timeout=120)
+    assert up.returncode == 0, up.stdout + up.stderr
+    try:
+        st = quadgrasp("status", "--state-dir", state, timeout=60)
+        assert st.returncode == 0, st.stdout + st.stderr
+        roles = [line.split()[0] for line in st.stdout.splitlines()[1:] if line.strip()]
+        assert roles == ["planner", "sim"], st.stdout
+        script = write(tmp_path, "join.yaml", """
+            name: join
+            trial: {grip_force_n: 10, hold_time_s: 0.5, disturb: none}
+            select: [{best: convex}]
+            objects:
+              - mesh: duck
+            """)
+        run = str(tmp_path / "run")
+        p = quadgrasp("trial", script, "--join", "--state-dir", state, "--run", run)
+        assert p.returncode == 0, p.stdout + p.stderr
+        res = records(run)
+        assert len(res) == 1 and res[0]["status"] == "OK" and res[0]["held"], res
+        assert res[0]["executor"].startswith("qg-sim-up-")
+    finally:
+        down = quadgrasp("down", "--state-dir", state, timeout=60)
+    assert down.returncode == 0, down.stdout + down.stderr
+    # Nothing up any more: inside this test's own private bus, status listens there and hears
+    # nobody (outside a private bus it would say "nothing is up").
+    gone = quadgrasp("status", "--state-dir", state, timeout=30)
+    assert gone.returncode == 1 and "no process heard" in gone.stdout, gone.stdout + gone.stderr
+    assert not os.path.exists(os.path.join(state, "up.json"))

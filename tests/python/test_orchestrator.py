@@ -80,6 +80,24 @@ def test_two_objects_make_a_complete_run_folder(tmp_path):
     assert meta["finished"] and not meta["interrupted"]
     assert os.path.isfile(os.path.join(run, "report.html"))
     assert "4 trials" in p.stdout  # the summary table's last line
+    # Every picture and link of the report is there.
+    from html.parser import HTMLParser
+
+    class Refs(HTMLParser):
+        refs = []
+
+        def handle_starttag(self, tag, attrs):
+            a = dict(attrs)
+            for k in ("src", "href"):
+                v = a.get(k)
+                if v and not v.startswith(("#", "http:", "https:", "data:")):
+                    self.refs.append(v)
+    parser = Refs()
+    parser.feed(open(os.path.join(run, "report.html")).read())
+    imgs = [r for r in parser.refs if r.endswith(".png")]
+    assert len(imgs) >= 4 * 4 + 2 + 2, imgs  # trial pictures, contact sheets, plots
+    for r in parser.refs:
+        assert os.path.exists(os.path.join(run, r)), r
     # The same folder again without --resume is refused (nothing is overwritten).
     again = quadgrasp("trial", script, "--run", run)
     assert again.returncode == 2 and "--resume" in again.stderr
@@ -140,21 +158,23 @@ def test_bad_scripts_name_the_line_and_the_field(tmp_path):
     assert not (tmp_path / "runs").exists()
 
 
-def _watch_sim_and_kill(stop, state, run):
-    """Kill -9 the run's simulator when it is busy and one trial has finished."""
+def _watch_sim_and_kill(stop, state, run, sig=signal.SIGKILL):
+    """Send `sig` to the run's simulator when it is busy and one trial has finished (SIGKILL: it
+    dies; SIGSTOP: it hangs, heartbeats and all)."""
     path = os.path.join(run, "results.jsonl")
     with PlannerClient(resend_s=1.0) as c:
         while not stop.is_set() and "killed" not in state:
             done = len(records(run)) if os.path.exists(path) else 0
             for _t, hb in list(c.heartbeats.values()):
                 if hb.role == "sim" and hb.busy and done == 1:
-                    os.kill(hb.pid, signal.SIGKILL)
+                    os.kill(hb.pid, sig)
                     state["killed"] = hb.current_request_id
                     break
             time.sleep(0.02)
 
 
-def test_a_killed_simulator_is_restarted_and_the_run_goes_on(tmp_path):
+@pytest.mark.parametrize("sig", [signal.SIGKILL, signal.SIGSTOP], ids=["killed", "hung"])
+def test_a_killed_or_hung_simulator_is_restarted_and_the_run_goes_on(tmp_path, sig):
     script = write(tmp_path, "kill.yaml", """
         name: kill
         trial: {grip_force_n: 10, hold_time_s: 40, max_sim_time_s: 80, disturb: none}
@@ -166,7 +186,7 @@ def test_a_killed_simulator_is_restarted_and_the_run_goes_on(tmp_path):
         """)
     stop, state = threading.Event(), {}
     run = str(tmp_path / "run")
-    th = threading.Thread(target=_watch_sim_and_kill, args=(stop, state, run), daemon=True)
+    th = threading.Thread(target=_watch_sim_and_kill, args=(stop, state, run, sig), daemon=True)
     th.start()
     try:
         p = quadgrasp("trial", script, "--run", run)
@@ -271,3 +291,36 @@ def test_up_status_join_down(tmp_path):
     gone = quadgrasp("status", "--state-dir", state, timeout=30)
     assert gone.returncode == 1 and "no process heard" in gone.stdout, gone.stdout + gone.stderr
     assert not os.path.exists(os.path.join(state, "up.json"))
+
+
+def test_joining_a_bus_with_lcm_url_starts_nothing(tmp_path):
+    """A planner and a simulator already on the bus (started here, as on a robot); the command
+    joins with --lcm-url, starts no process of its own and sends the meshes inline."""
+    url = os.environ["LCM_DEFAULT_URL"]
+    from qgorch import paths
+    logs = open(tmp_path / "procs.log", "w")
+    procs = [subprocess.Popen([paths.planner_exe(), "--instance-id", "robot-planner", "--allow-network"],
+                              stdout=logs, stderr=subprocess.STDOUT),
+             subprocess.Popen([paths.sim_exe(), "--instance-id", "robot-sim", "--allow-network"],
+                              stdout=logs, stderr=subprocess.STDOUT)]
+    try:
+        script = write(tmp_path, "join.yaml", """
+            name: joined
+            trial: {grip_force_n: 10, hold_time_s: 0.5, disturb: none}
+            select: [{best: constriction}]
+            objects:
+              - mesh: duck
+            """)
+        run = str(tmp_path / "run")
+        p = quadgrasp("trial", script, "--lcm-url", url, "--run", run, env=dict(os.environ, QG_ALLOW_NETWORK="1"))
+        assert p.returncode == 0, p.stdout + p.stderr
+        res = records(run)
+        assert len(res) == 1 and res[0]["status"] == "OK" and res[0]["held"], res
+        assert res[0]["executor"] == "robot-sim"
+        meta = json.load(open(os.path.join(run, "run.json")))
+        assert "processes" not in meta and meta["bus"] == url
+        assert not os.path.exists(os.path.join(run, "logs"))  # no process of its own
+    finally:
+        for q in procs:
+            q.terminate()
+            q.wait(20)

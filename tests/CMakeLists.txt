@@ -112,3 +112,10 @@ add_test(NAME orchestrator_report
 set_tests_properties(orchestrator_report PROPERTIES
   ENVIRONMENT "PYTHONPATH=${QG_LCMTYPES_PYTHON_DIR}:${PROJECT_SOURCE_DIR}/orchestrator;PYTHONDONTWRITEBYTECODE=1;QG_SOURCE_DIR=${PROJECT_SOURCE_DIR};MPLBACKEND=Agg"
   TIMEOUT 300)
+
+# The quadgrasp command from outside a private bus (it makes its own): Ctrl-C stops it cleanly.
+add_test(NAME orchestrator_outside
+  COMMAND ${_qg_pytest} "${CMAKE_CURRENT_SOURCE_DIR}/python/test_orchestrator_outside.py")
+set_tests_properties(orchestrator_outside PROPERTIES
+  ENVIRONMENT "PYTHONPATH=${QG_LCMTYPES_PYTHON_DIR}:${PROJECT_SOURCE_DIR}/orchestrator;PYTHONDONTWRITEBYTECODE=1;QG_BUILD_DIR=${PROJECT_BINARY_DIR}"
+  TIMEOUT 300)

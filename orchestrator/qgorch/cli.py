@@ -47,7 +47,7 @@ def _reexec_in_private_bus(argv):
                                          env.get("PYTHONPATH", "")]).rstrip(os.pathsep)
     env["QG_ORCH_IN_PRIVBUS"] = "1"
     # Ctrl-C goes to the whole foreground group; the inner command handles it.
-    signal.signal(signal.SIGINT, signal.SIG_IGN)
+    signal.signal(signal.SIGINT, lambda *_: None)  # not SIG_IGN: that would be inherited
     rc = subprocess.call(cmd, env=env)
     sys.exit(rc if rc != 125 else EXIT_SETUP)
 
@@ -66,7 +66,7 @@ def _join_up(args, raw_argv):
                                          env.get("PYTHONPATH", "")]).rstrip(os.pathsep)
     env.update(st.get("env", {}))
     env["QG_ORCH_JOINED"] = "1"
-    signal.signal(signal.SIGINT, signal.SIG_IGN)
+    signal.signal(signal.SIGINT, lambda *_: None)  # not SIG_IGN: that would be inherited
     sys.exit(subprocess.call(["nsenter", f"--net=/proc/{st['pid']}/ns/net", "--", sys.executable, "-m",
                               "qgorch.cli", *raw_argv], env=env))
 

@@ -191,6 +191,14 @@ def _trial(c, d, where, base):
             x = c.number(d, k, where, 1, 100, integer=True)
             if x is not None:
                 out[k] = int(x)
+    # The trial must fit in its time limit: about 3.5 s of approach, closing and lifting, the
+    # hold, and room for the disturbance.
+    limit = out["max_sim_time_s"] or 30.0
+    if ("hold_time_s" in d or "max_sim_time_s" in d) and out["hold_time_s"] + 5.0 > limit:
+        field_ = "hold_time_s" if "hold_time_s" in d else "max_sim_time_s"
+        c.note(f"{where}.{field_}", f"hold_time_s {out['hold_time_s']:g} s does not fit in max_sim_time_s "
+               f"{limit:g} s (the approach, closing and lift take about 3.5 s, then the disturbance): "
+               "raise max_sim_time_s")
     return out
 
 

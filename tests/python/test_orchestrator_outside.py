@@ -1,0 +1,54 @@
+"""The quadgrasp command run from outside a private bus (CTest orchestrator_outside, NOT inside
+scripts/privbus): it brings up a private bus of its own; Ctrl-C (SIGINT to its process group,
+as a terminal sends it) stops the run, keeps the finished trials and the report, and leaves no
+process behind."""
+import json
+import os
+import signal
+import subprocess
+import sys
+import textwrap
+import time
+
+REPO = os.path.abspath(os.path.join(os.path.dirname(__file__), "..", ".."))
+sys.path.insert(0, os.path.join(REPO, "orchestrator"))
+
+import qgbus  # noqa: E402
+
+
+def leftovers(tag):
+    out = subprocess.run(["ps", "-eo", "pid,args"], capture_output=True, text=True).stdout
+    return [line for line in out.splitlines() if tag in line and "ps -eo" not in line]
+
+
+def test_ctrl_c_from_a_terminal_stops_cleanly(tmp_path):
+    assert not qgbus.in_private_bus(), "this test runs outside scripts/privbus"
+    script = tmp_path / "long.yaml"
+    script.write_text(textwrap.dedent("""
+        name: long
+        trial: {grip_force_n: 10, hold_time_s: 20, max_sim_time_s: 60, disturb: none}
+        select: [{best: convex}]
+        objects:
+          - mesh: duck
+            trial: {repeats: 40}
+        """))
+    run = tmp_path / "run"
+    p = subprocess.Popen([sys.executable, "-m", "qgorch.cli", "trial", str(script), "--run", str(run)], cwd=REPO,
+                         stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True, start_new_session=True)
+    results = run / "results.jsonl"
+    deadline = time.monotonic() + 120
+    while time.monotonic() < deadline and not (results.exists() and len(results.read_text().splitlines()) >= 2):
+        time.sleep(0.05)
+    os.killpg(p.pid, signal.SIGINT)
+    out, _ = p.communicate(timeout=60)
+    lines = [json.loads(x) for x in results.read_text().splitlines() if x.strip()]
+    assert 2 <= len(lines) < 40, out
+    assert p.returncode == 1 and "--resume" in out, out
+    assert (run / "report.html").exists()
+    meta = json.loads((run / "run.json").read_text())
+    assert meta["interrupted"] is True
+    time.sleep(0.5)
+    assert not leftovers(str(run)), leftovers(str(run))  # lcm-logger wrote into the run folder
+    for role in ("planner", "sim"):
+        instance = meta["processes"][role]["instance_id"]
+        assert not leftovers(instance), leftovers(instance)

@@ -50,7 +50,11 @@ class BusTimeout(TimeoutError):
     """No reply within the timeout."""
 
 
-class ExecutorLost(BusTimeout):
+class ResponderLost(BusTimeout):
+    """The targeted responder stopped sending heartbeats while a request waited for it."""
+
+
+class ExecutorLost(ResponderLost):
     """The executor running a trial stopped sending heartbeats (died or left the bus)."""
 
 
@@ -250,6 +254,18 @@ class PlannerClient:
                              f"{qgbus.MAX_MESSAGE_BYTES} (send the mesh by uri)")
         rid = msg.request_id
         deadline = time.monotonic() + timeout
+        if acked is None and getattr(msg, "target", ""):
+            target = msg.target
+
+            def acked():  # no acknowledgement to wait for; but a silent target is given up on
+                hb = self.heartbeats.get(target)
+                if hb is not None:
+                    t, beat = hb
+                    silent = time.monotonic() - t
+                    if silent > 3 * max(beat.period_s, 0.05) + 1.0:
+                        raise ResponderLost(f"{what}: {target} sent no heartbeat for {silent:.1f} s "
+                                            f"while request {rid} waited (dead or hung)")
+                return False
         with self._lock:
             self._waiting.add(rid)
         try:

@@ -168,8 +168,9 @@ class Runner:
                 return None, rec
             except BusTimeout as e:
                 rec.update(status="ORCHESTRATOR_PLAN_FAILED", message=f"attempt {attempt}: {e}")
-                if not self._ensure("planner", f"no reply from the planner ({e})") or attempt == 2:
+                if attempt == 2 or not self._ensure("planner", f"no reply from the planner ({e})"):
                     return None, rec
+                rec["planner_restarted"] = str(e)
         return None, rec
 
     # -- trials

@@ -324,3 +324,50 @@ def test_joining_a_bus_with_lcm_url_starts_nothing(tmp_path):
         for q in procs:
             q.terminate()
             q.wait(20)
+
+
+def test_a_hung_planner_is_restarted_and_the_object_planned(tmp_path):
+    """The planner stops (SIGSTOP) after the first object: the next load/plan gives up on it
+    when its heartbeats stop, the planner is restarted and the object planned."""
+    script = write(tmp_path, "hang.yaml", """
+        name: hang
+        trial: {grip_force_n: 10, hold_time_s: 0.5, disturb: none}
+        select: [{best: convex}]
+        objects:
+          - mesh: duck
+          - mesh: cat
+        """)
+    run = str(tmp_path / "run")
+    stop, state = threading.Event(), {}
+
+    def watch():
+        with PlannerClient(resend_s=1.0) as c:
+            path = os.path.join(run, "plans.jsonl")
+            while not stop.is_set() and "stopped" not in state:
+                if os.path.exists(path) and len(records(run, "plans.jsonl")) >= 1:
+                    for _t, hb in list(c.heartbeats.values()):
+                        if hb.role == "planner":
+                            os.kill(hb.pid, signal.SIGSTOP)
+                            state["stopped"] = hb.pid
+                            break
+                time.sleep(0.02)
+    th = threading.Thread(target=watch, daemon=True)
+    th.start()
+    try:
+        p = quadgrasp("trial", script, "--run", run, timeout=300)
+    finally:
+        stop.set()
+        th.join(5)
+        if "stopped" in state:
+            try:
+                os.kill(state["stopped"], signal.SIGKILL)
+            except OSError:
+                pass
+    assert "stopped" in state
+    assert p.returncode == 0, p.stdout + p.stderr
+    plans = records(run, "plans.jsonl")
+    assert [x["object"] for x in plans] == ["duck", "cat"] and all(x["status"] == "OK" for x in plans), plans
+    assert "planner_restarted" in plans[1] and "no heartbeat" in plans[1]["planner_restarted"]
+    assert all(r["status"] == "OK" for r in records(run))
+    meta = json.load(open(os.path.join(run, "run.json")))
+    assert any(e["role"] == "planner" and "restarted" in e["what"] for e in meta["events"]), meta["events"]

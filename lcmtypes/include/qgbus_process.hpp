@@ -5,10 +5,13 @@
 #pragma once
 
 #include <ifaddrs.h>
+#include <unistd.h>
 
 #include <chrono>
+#include <cmath>
 #include <cstdint>
 #include <cstdio>
+#include <cstdlib>
 #include <cstring>
 #include <functional>
 #include <set>
@@ -79,6 +82,88 @@ inline std::string multicast_refusal(const std::string& url, const std::string& 
          ") in a network namespace with interfaces besides lo (" + names +
          "): run inside scripts/privbus, use --lcm-url memq:// or file://, or pass " + allow_flag +
          " on a robot's own network";
+}
+
+/// The command-line options every bus process takes (the planner daemon, the simulator):
+/// --lcm-url, --allow-network, --instance-id, --channel-prefix/-suffix, --model-root (repeatable),
+/// --max-triangles, --queue, --heartbeat-period, -q/--quiet.
+struct ProcessOptions {
+  std::string url, instance_id, prefix, suffix;
+  std::vector<std::string> roots;
+  long long max_triangles = 300000;
+  std::size_t queue = 8;
+  double period = 1.0;
+  bool quiet = false;
+  bool allow_network = false;
+};
+
+/// Parses argv into `o`: the common options here, any other one through
+/// `extra(option, value)` (value() reads the option's argument), which returns false when it
+/// does not know the option. `fail(message)` must not return. The url starts as
+/// $LCM_DEFAULT_URL. Returns false when -h/--help was given (print the usage and exit 0).
+template <class Fail, class Extra>
+bool parse_process_options(int argc, char** argv, ProcessOptions& o, long long max_triangles_limit,
+                           std::size_t queue_limit, Fail fail, Extra extra) {
+  if (const char* u = std::getenv("LCM_DEFAULT_URL")) o.url = u;
+  for (int i = 1; i < argc; ++i) {
+    const std::string a = argv[i];
+    auto value = [&]() -> std::string {
+      if (i + 1 >= argc) fail(a + " needs a value");
+      return argv[++i];
+    };
+    auto integer = [&](long long lo, long long hi) {
+      const std::string v = value();
+      char* end = nullptr;
+      const double x = std::strtod(v.c_str(), &end);
+      if (v.empty() || *end || !std::isfinite(x) || x < lo || x > hi || x != std::floor(x))
+        fail(a + " must be an integer in " + std::to_string(lo) + ".." + std::to_string(hi) + ", got '" + v + "'");
+      return static_cast<long long>(x);
+    };
+    if (a == "-h" || a == "--help") return false;
+    if (a == "--lcm-url") o.url = value();
+    else if (a == "--allow-network") o.allow_network = true;
+    else if (a == "--instance-id") o.instance_id = value();
+    else if (a == "--channel-prefix") o.prefix = value();
+    else if (a == "--channel-suffix") o.suffix = value();
+    else if (a == "--model-root") o.roots.push_back(value());
+    else if (a == "--max-triangles") o.max_triangles = integer(1, max_triangles_limit);
+    else if (a == "--queue") o.queue = static_cast<std::size_t>(integer(1, static_cast<long long>(queue_limit)));
+    else if (a == "--heartbeat-period") {
+      const std::string v = value();
+      char* end = nullptr;
+      o.period = std::strtod(v.c_str(), &end);
+      if (v.empty() || *end || !(o.period >= 0.05 && o.period <= 60))
+        fail("--heartbeat-period must be in 0.05..60 s, got '" + v + "'");
+    } else if (a == "-q" || a == "--quiet") o.quiet = true;
+    else if (!extra(a, value)) fail("unknown option '" + a + "'");
+  }
+  return true;
+}
+
+/// After parsing: the instance id defaults to <role>-<host>-<pid>, the channel prefix and
+/// suffix to $QG_CHANNEL_PREFIX / $QG_CHANNEL_SUFFIX and must be UPPER_SNAKE, and UDP multicast
+/// is refused outside a private namespace unless --allow-network (multicast_refusal).
+template <class Fail>
+void finish_process_options(ProcessOptions& o, const std::string& role, Fail fail) {
+  if (o.instance_id.empty()) {
+    char host[256] = "";
+    gethostname(host, sizeof host - 1);
+    o.instance_id = role + "-" + host + "-" + std::to_string(getpid());
+  }
+  if (o.prefix.empty())
+    if (const char* p = std::getenv("QG_CHANNEL_PREFIX")) o.prefix = p;
+  if (o.suffix.empty())
+    if (const char* s = std::getenv("QG_CHANNEL_SUFFIX")) o.suffix = s;
+  auto upper_snake = [](const std::string& s) {
+    for (char c : s)
+      if (!((c >= 'A' && c <= 'Z') || (c >= '0' && c <= '9') || c == '_')) return false;
+    return true;
+  };
+  if (!upper_snake(o.prefix) || !upper_snake(o.suffix)) fail("channel prefix/suffix must be UPPER_SNAKE ([A-Z0-9_])");
+  if (!o.allow_network) {
+    const std::string refusal = multicast_refusal(o.url, "--allow-network");
+    if (!refusal.empty()) fail(refusal);
+  }
 }
 
 }  // namespace qgbus

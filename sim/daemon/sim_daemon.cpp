@@ -83,13 +83,8 @@ struct Seen {
 
 class Daemon {
  public:
-  struct Options {
-    std::string url, instance_id, prefix, suffix, physics_file;
-    std::vector<std::string> roots;
-    long long max_triangles = 300000;
-    std::size_t queue = 8;
-    double period = 1.0;
-    bool quiet = false;
+  struct Options : qgbus::ProcessOptions {
+    std::string physics_file;
   };
 
   Daemon(Options o, quadgrasp::sim::ExecutorConfig cfg, lcm::LCM& lcm)
@@ -380,59 +375,17 @@ class Daemon {
 
 int main(int argc, char** argv) {
   Daemon::Options o;
-  bool allow_network = false;
-  if (const char* u = std::getenv("LCM_DEFAULT_URL")) o.url = u;
-  for (int i = 1; i < argc; ++i) {
-    const std::string a = argv[i];
-    auto value = [&]() -> std::string {
-      if (i + 1 >= argc) usage_error(a + " needs a value");
-      return argv[++i];
-    };
-    auto number = [&](const std::string& v) {
-      char* end = nullptr;
-      const double x = std::strtod(v.c_str(), &end);
-      if (v.empty() || *end || !std::isfinite(x)) usage_error(a + ": '" + v + "' is not a number");
-      return x;
-    };
-    if (a == "-h" || a == "--help") {
-      std::cout << kUsage;
-      return 0;
-    } else if (a == "--lcm-url") o.url = value();
-    else if (a == "--allow-network") allow_network = true;
-    else if (a == "--instance-id") o.instance_id = value();
-    else if (a == "--channel-prefix") o.prefix = value();
-    else if (a == "--channel-suffix") o.suffix = value();
-    else if (a == "--model-root") o.roots.push_back(value());
-    else if (a == "--physics") o.physics_file = value();
-    else if (a == "--max-triangles") {
-      const double n = number(value());
-      if (n < 1 || n > 1e7 || n != std::floor(n)) usage_error("--max-triangles must be an integer in 1..1e7");
-      o.max_triangles = static_cast<long long>(n);
-    } else if (a == "--queue") {
-      const double n = number(value());
-      if (n < 1 || n > 1000 || n != std::floor(n)) usage_error("--queue must be an integer in 1..1000");
-      o.queue = static_cast<std::size_t>(n);
-    } else if (a == "--heartbeat-period") {
-      o.period = number(value());
-      if (!(o.period >= 0.05 && o.period <= 60)) usage_error("--heartbeat-period must be in 0.05..60 s");
-    } else if (a == "-q" || a == "--quiet") o.quiet = true;
-    else usage_error("unknown option '" + a + "'");
+  const bool run = qgbus::parse_process_options(
+      argc, argv, o, 10'000'000, 1000, usage_error, [&](const std::string& a, auto value) {
+        if (a != "--physics") return false;
+        o.physics_file = value();
+        return true;
+      });
+  if (!run) {
+    std::cout << kUsage;
+    return 0;
   }
-  if (o.instance_id.empty()) {
-    char host[256] = "";
-    gethostname(host, sizeof host - 1);
-    o.instance_id = std::string("sim-") + host + "-" + std::to_string(getpid());
-  }
-  if (o.prefix.empty())
-    if (const char* p = std::getenv("QG_CHANNEL_PREFIX")) o.prefix = p;
-  if (o.suffix.empty())
-    if (const char* s = std::getenv("QG_CHANNEL_SUFFIX")) o.suffix = s;
-  if (!qgbus::is_upper_snake(o.prefix) || !qgbus::is_upper_snake(o.suffix))
-    usage_error("channel prefix/suffix must be UPPER_SNAKE ([A-Z0-9_])");
-  if (!allow_network) {
-    const std::string refusal = qgbus::multicast_refusal(o.url, "--allow-network");
-    if (!refusal.empty()) usage_error(refusal);
-  }
+  qgbus::finish_process_options(o, "sim", usage_error);
   quadgrasp::sim::ExecutorConfig cfg;
   cfg.instance_id = o.instance_id;
   cfg.model_roots = o.roots;

@@ -5,6 +5,7 @@
 #pragma once
 
 #include <ifaddrs.h>
+#include <signal.h>
 #include <unistd.h>
 
 #include <chrono>
@@ -164,6 +165,17 @@ void finish_process_options(ProcessOptions& o, const std::string& role, Fail fai
     const std::string refusal = multicast_refusal(o.url, "--allow-network");
     if (!refusal.empty()) fail(refusal);
   }
+}
+
+/// SIGINT and SIGTERM call `on_stop` (which should only set a flag: the process then stops
+/// cleanly); SIGPIPE is ignored.
+inline void install_stop_handlers(void (*on_stop)(int)) {
+  struct sigaction sa {};
+  sa.sa_handler = on_stop;
+  sigemptyset(&sa.sa_mask);
+  sigaction(SIGINT, &sa, nullptr);
+  sigaction(SIGTERM, &sa, nullptr);
+  ::signal(SIGPIPE, SIG_IGN);
 }
 
 }  // namespace qgbus

@@ -401,12 +401,7 @@ int main(int argc, char** argv) {
               << "\" (inside a private namespace, is the multicast route over lo set? scripts/privbus does it)\n";
     return 4;
   }
-  struct sigaction sa {};
-  sa.sa_handler = on_signal;
-  sigemptyset(&sa.sa_mask);
-  sigaction(SIGINT, &sa, nullptr);
-  sigaction(SIGTERM, &sa, nullptr);
-  std::signal(SIGPIPE, SIG_IGN);
+  qgbus::install_stop_handlers(on_signal);
   Daemon d(o, std::move(cfg), lcm);
   return d.run();
 }

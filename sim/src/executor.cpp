@@ -8,6 +8,7 @@
 
 #include <quadgrasp/object_load.hpp>
 #include <quadgrasp/status.hpp>
+#include <qgbus_process.hpp>
 
 #include <algorithm>
 #include <chrono>
@@ -21,14 +22,10 @@ namespace quadgrasp::sim {
 
 namespace {
 
+using qgbus::now_us;
 using Status = quadgrasp::status;
 using quadgrasp::execute_request;
 using quadgrasp::execute_status;
-
-int64_t now_us() {
-  return std::chrono::duration_cast<std::chrono::microseconds>(
-             std::chrono::system_clock::now().time_since_epoch()).count();
-}
 
 std::string num(double v, int precision = 6) {
   std::ostringstream s;
@@ -429,13 +426,7 @@ quadgrasp::trial_result SimExecutor::execute(const execute_request& r, const Exe
 
     const TrialResult res = TrialRunner().run(tr, cb);
 
-    quadgrasp::trial_result out{};
-    out.utime = now_us();
-    out.request_id = r.request_id;
-    out.sender = r.sender;
-    out.responder = impl_->config.instance_id;
-    out.object_id = r.object_id;
-    out.candidate_id = c.candidate_id;
+    quadgrasp::trial_result out = error_result(r, Status::OK, "");  // the echoed fields; the rest below
     const bool cancelled = cancel && cancel->load() && res.failure_reason == FailureReason::kTimeout;
     out.status = cancelled ? Status::ERROR_CANCELLED : Status::OK;
     out.message = (cancelled ? "cancelled: the executor is shutting down; " : "") + res.message + " (" + how + ")";

@@ -613,23 +613,31 @@ def make_pet_bottle_2():
 
 
 def make_tokkuri():
+    # The shoulder rises to the neck as one convex taper and meets the mouth (a short convex
+    # bulb) at a filleted crease: the neck is where two convex parts meet, as in the paper's
+    # tokkuri, whose constriction its clustering found "constituted by two ellipsoids"
+    # (Fig. 10). A smooth concave neck instead is one one-sheet hyperboloid at every level.
     p = Profile(0.0, 0.0)
     p.line_to(0.0255, 0.0).corner(0.0012)
     p.line_to(0.0262, 0.0040).corner(0.0012)       # low foot ring (kodai)
-    side = hermite([
+    body = hermite([
         (0.0040, 0.0262, 1.60),
         (0.0150, 0.0365, 0.45),
         (0.0380, 0.0400, 0.00),
-        (0.0620, 0.0365, -0.30),
-        (0.0900, 0.0205, -0.42),
-        (0.1060, 0.0140, -0.18),
-        (0.1180, 0.0125, 0.00),
-        (0.1360, 0.0150, 0.30),
-        (0.1465, 0.0198, 0.95),
+        (0.0700, 0.0320, -0.55),
+        (0.1000, 0.0120, -0.90),
     ])
-    p.r_of_z(side, 0.1465)
-    # rounded lip: quarter-ish arc over the top, then the mouth going down inside
-    c = (0.0178, 0.1465)
+    p.r_of_z(body, 0.1000).corner(0.0015)          # the neck: a crease rounded over ~1.5 mm
+    mouth = hermite([
+        (0.1000, 0.0120, 0.70),
+        (0.1120, 0.0172, 0.20),
+        (0.1220, 0.0182, 0.00),
+        (0.1380, 0.0168, -0.20),
+    ])
+    p.r_of_z(mouth, 0.1380).corner(0.0012)
+    p.line_to(0.0178, 0.1465)                      # the lip flares out a little
+    # rounded lip: a half circle over the top, then the mouth going down inside
+    c = (0.0158, 0.1465)
     p.arc(c, 0.0020, 0.0, math.pi)                  # lip top at z = 0.1485
     p.line_to(0.0122, 0.1405).corner(0.0010)       # mouth wall going down and in
     p.line_to(0.0, 0.1405)                         # flat disc closing the mouth (liquid level)
@@ -1059,13 +1067,13 @@ OBJECTS = [
         "make": make_tokkuri,
         "mass_kg": 0.268,
         "mass_note": "as in the paper's experiment (268 g)",
-        "description": "Japanese sake decanter (tokkuri): 80 mm bulb on a low foot ring, a "
-                       "narrow neck (25 mm diameter at its narrowest) about 50 mm tall and a "
-                       "flared rounded lip; the mouth is closed by a flat disc 8 mm below the "
-                       "lip. 0.268 kg as in the paper's experiment.",
+        "description": "Japanese sake decanter (tokkuri): 80 mm bulb on a low foot ring whose "
+                       "shoulder tapers to a creased neck (25 mm diameter) 100 mm up, then a "
+                       "37 mm mouth bulb and a rounded lip; the mouth is closed by a flat disc "
+                       "8 mm below the lip. 0.268 kg as in the paper's experiment.",
         "constrictions": [
-            {"kind": "neck", "search_z": (0.105, 0.132), "primary": True,
-             "between": "bulb body and flared lip"},
+            {"kind": "two-surface", "search_z": (0.090, 0.115), "primary": True,
+             "between": "the body's shoulder and the mouth bulb"},
         ],
     },
     {

@@ -80,7 +80,7 @@ TEST(MassProperties, AgreesWithOdesTrimeshMass) {
   }
   // The bundled manifest's volume for the tokkuri.
   const MassProperties t = mass_properties(load_mesh(std::string(QG_SOURCE_DIR) + "/models/objects/tokkuri.ply"), 1000.0);
-  EXPECT_NEAR(t.volume, 0.0003812533, 1e-9);
+  EXPECT_NEAR(t.volume, 0.0003888513, 1e-9);
 }
 
 TEST(MassProperties, InsideOutGivesTheSameSolid) {

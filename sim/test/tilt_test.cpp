@@ -80,11 +80,15 @@ const Tokkuri& tokkuri() {
   return *t;
 }
 
-TrialRequest neck_grasp(double mass, double grip_n) {
+/// The neck grasp with a force limit per finger; with `depth_m` the fingers close that far past
+/// first touch unless the limit stops them first (the creased neck takes about 10 N at the
+/// planned 2 mm).
+TrialRequest neck_grasp(double mass, double grip_n, double depth_m = 0.0) {
   const Tokkuri& t = tokkuri();
   TrialRequest q = request_from_candidate(t.mesh, *t.neck, t.request.settings);
   q.mass_kg = mass;
   q.settings.grip_force_n = grip_n;
+  if (depth_m > 0) q.settings.pad_depth_m = depth_m;
   return q;
 }
 
@@ -153,10 +157,11 @@ TEST(Tilt, TurnsTheGripperAboutItsOwnClosingAxisThroughTheGraspPoint) {
 TEST(Tilt, HeavierObjectSlipsAtASmallerTilt) {
   // The tokkuri hanging from its neck (the planner's constriction candidate), fingers limited to
   // 10 N: the same grasp and the same torsional friction, twice the weight. Measured: 268 g
-  // starts to turn at 0.371 rad (21 deg), 600 g at 0.179 rad (10 deg). With one friction limit
-  // T, sin(onset) = T / (m g d): the sines' ratio would be 268/600 = 0.447; measured 0.49 (the
-  // heavier object's torque grows twice as fast, and a faster ramp overshoots the limit a little
-  // more before 1 deg of turn: see OnsetTorqueAgreesWithTheTorqueRamp).
+  // starts to turn at 0.367 rad (21 deg), 600 g at 0.161 rad (9 deg). With one friction limit
+  // T, sin(onset) = T / (m g d): the sines' ratio would be 268/600 = 0.447; measured 0.447.
+  // (The smooth-necked tokkuri this model replaced gave 0.49: a heavier object's torque grows
+  // twice as fast, and a faster ramp can overshoot the limit a little more before 1 deg of
+  // turn; see OnsetTorqueAgreesWithTheTorqueRamp.)
   ASSERT_NE(tokkuri().neck, nullptr);
   const TrialResult light = run_trial(as_tilt(neck_grasp(0.268, 10.0)));
   const TrialResult heavy = run_trial(as_tilt(neck_grasp(0.6, 10.0)));
@@ -200,13 +205,13 @@ TEST(Tilt, OnsetTorqueAgreesWithTheTorqueRamp) {
   // of slip, m g d sin(onset) (d from the mesh's mass properties), against the torque ramp's
   // max_disturbance_sustained for the same grasp at the same grip force. Agreement within 30 %.
   //
-  // Measured (tilt 0.5 rad/s, torque ramp 0.2 N*m/s): tokkuri neck 10 N 268 g 0.067 vs 0.079
-  // N*m (0.85), 600 g 0.074 vs 0.077 (0.96); pressed 2 mm (41 N) 600 g 0.266 vs 0.277 (0.96);
+  // Measured (tilt 0.5 rad/s, torque ramp 0.2 N*m/s): tokkuri neck 10 N 268 g 0.049 vs 0.060
+  // N*m (0.82), 600 g 0.049 vs 0.059 (0.84); 40 N 600 g 0.235 vs 0.246 (0.96);
   // bar 10 N 0.3 kg 0.067 vs 0.074 (0.90), 0.6 kg 0.074 vs 0.072 (1.02). The tilt reads a little
   // low where its torque grows slowly: both probes' onset depends on the ramp rate (the onset
   // rule waits for 1 deg of turn, and the faster the load grows past the friction limit, the
-  // further it overshoots before that: the torque ramp on the 10 N neck gives 0.069, 0.073, 0.079,
-  // 0.090 N*m at 0.05, 0.1, 0.2, 0.4 N*m/s), and the tilt's torque grows at m g d cos(angle)
+  // further it overshoots before that: the torque ramp on the 10 N neck of the earlier, smooth-necked
+  // tokkuri gave 0.069, 0.073, 0.079, 0.090 N*m at 0.05, 0.1, 0.2, 0.4 N*m/s), and the tilt's torque grows at m g d cos(angle)
   // 0.5 rad/s, 0.086 N*m/s for the 268 g tokkuri, 0.20 for 600 g.
   //
   // And the slip is a turn about the grasp axis: the object's rotation relative to G at the onset
@@ -219,7 +224,7 @@ TEST(Tilt, OnsetTorqueAgreesWithTheTorqueRamp) {
   };
   std::vector<Case> cases = {{"tokkuri neck 268 g, 10 N", neck_grasp(0.268, 10.0)},
                              {"tokkuri neck 600 g, 10 N", neck_grasp(0.6, 10.0)},
-                             {"tokkuri neck 600 g, 2 mm", neck_grasp(0.6, 0.0)},
+                             {"tokkuri neck 600 g, 40 N", neck_grasp(0.6, 40.0, 0.008)},
                              {"bar 0.3 kg, 10 N", testutil::side_grasp(bar, 0.02, 0.18, 0.3)},
                              {"bar 0.6 kg, 10 N", testutil::side_grasp(bar, 0.02, 0.18, 0.6)}};
   cases[3].q.settings.grip_force_n = cases[4].q.settings.grip_force_n = 10.0;
@@ -271,13 +276,13 @@ TEST(Tilt, OnsetTorqueAgreesWithTheTorqueRamp) {
     EXPECT_LT(max_dy, 0.5e-3);
   }
   // Where m g d is below the torque ramp's result the tilt holds to the end: the 268 g tokkuri
-  // pressed 2 mm (41 N): m g d = 0.186 N*m, the torque ramp 0.27 N*m.
-  const TrialRequest q = neck_grasp(0.268, 0.0);
+  // held with 40 N (pressed 2 mm, its creased neck takes only about 10 N).
+  const TrialRequest q = neck_grasp(0.268, 40.0, 0.008);
   TrialRequest qq = q;
   qq.settings.disturb = Disturbance::kTorque;
   const TrialResult rt = run_trial(as_tilt(q)), rq = run_trial(qq);
   const double mgd = rt.object_mass_kg * kG * com_lever(q);
-  print("tokkuri neck 268 g, 2 mm", rt);
+  print("tokkuri neck 268 g, 40 N", rt);
   std::printf("  m g d %.4f N*m, torque ramp %.4f N*m\n", mgd, rq.max_disturbance_sustained);
   ASSERT_EQ(rt.failure_reason, FailureReason::kNone) << rt.failure_message;
   EXPECT_LT(mgd, 0.8 * rq.max_disturbance_sustained);

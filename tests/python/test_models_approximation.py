@@ -1,6 +1,6 @@
 """The approximation of the nine bundled objects at the working level (1 mm) gives the surfaces a
 person expects: a one-sheet hyperboloid at every declared waist/neck constriction (at the
-manifest's height and radius), a cylinder body for the straight PET bottle, head and body
+manifest's height and radius) except the tokkuri's creased neck, where two convex surfaces meet, a cylinder body for the straight PET bottle, head and body
 ellipsoids on the duck and the cat, ellipsoid walls on the bowl.
 
 Runs the real command-line tool (quadgrasp_approx, path in QG_APPROX) on the committed models."""
@@ -51,7 +51,7 @@ def test_hyperboloid_at_each_waist_and_neck(approx):
     checked = 0
     for m in manifest:
         for c in m["constrictions"]:
-            if not c.get("primary"):
+            if not c.get("primary") or m["name"] == "tokkuri":
                 continue
             hyps = [k for k in clusters(by[m["name"]]) if k["type"] == "one_sheet_hyperboloid"]
             ok = []
@@ -68,7 +68,7 @@ def test_hyperboloid_at_each_waist_and_neck(approx):
                              f"(z {c['z_m']}, r {c['radius_m']}); hyperboloids: "
                              f"{[(h['center_m'], h['radii_m']) for h in hyps]}")
             checked += 1
-    assert checked >= 6  # pet bottle 2, salt shaker, squeeze bottle, tokkuri, duck, cat
+    assert checked >= 5  # pet bottle 2, salt shaker, squeeze bottle, duck, cat
 
 
 def test_straight_pet_bottle_has_a_cylinder_body(approx):
@@ -97,3 +97,18 @@ def test_bowl_is_mostly_ellipsoids(approx):
     cl = clusters(by["bowl"])
     total = sum(k["area_m2"] for k in cl)
     assert sum(k["area_m2"] for k in cl if k["type"] == "ellipsoid") > 0.6 * total
+
+
+def test_tokkuri_neck_is_where_two_convex_surfaces_meet(approx):
+    """The tokkuri's neck is a crease between its shoulder and its mouth bulb (models/README.md):
+    no one-sheet hyperboloid covers it; convex surfaces lie below it and above it. (The planner's
+    two-surface candidates there are checked in test_plan_models.py.)"""
+    manifest, by = approx
+    neck = next(m for m in manifest if m["name"] == "tokkuri")["constrictions"][0]
+    assert neck["kind"] == "two-surface"
+    ks = clusters(by["tokkuri"])
+    assert not [k for k in ks if k["type"] == "one_sheet_hyperboloid" and abs(k["center_m"][2] - neck["z_m"]) < 0.02]
+    convex = [k for k in ks if k["type"] in ("ellipsoid", "two_sheet_hyperboloid") and k["faces"] > 500]
+    assert any(k["type"] == "ellipsoid" and k["center_m"][2] < neck["z_m"] - 0.02 for k in convex), ks
+    assert any(k["type"] == "ellipsoid" and neck["z_m"] + 0.01 < k["center_m"][2] < neck["z_m"] + 0.045
+               for k in convex), ks

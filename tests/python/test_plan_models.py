@@ -3,8 +3,8 @@ default placement with the bundled gripper:
 
 - every object gets at least one valid grasp (the gripper's defaults grasp everything somewhere);
 - PET bottle 2 and the squeeze bottle get hyperboloid candidates, PET bottle 1 cylinder ones, the
-  duck two-surface constriction candidates; valid hyperboloid grasps sit at the manifest's
-  waists and necks (tokkuri: its neck);
+  duck and the tokkuri two-surface constriction candidates; valid hyperboloid grasps sit at the
+  manifest's waists, and the tokkuri's valid two-surface grasps at its neck;
 - every candidate is accounted for (valid + excluded by reason == generated), excluded ones say
   why, valid ones carry their contact numbers;
 - the result is deterministic (two runs, identical JSON).
@@ -57,16 +57,16 @@ def test_expected_candidate_types(plans):
     assert valid(by["pet_bottle_2"], "hyperboloid") and valid(by["squeeze_bottle"], "hyperboloid")
     assert by["pet_bottle_1"]["generated"]["cylinder"] > 0 and valid(by["pet_bottle_1"], "cylinder")
     assert by["duck"]["generated"]["constriction"] > 0
-    # The tokkuri's smooth neck is one hyperboloid at every level (docs/method.md): its
-    # constriction grasp is a hyperboloid grasp at the neck.
-    assert valid(by["tokkuri"], "hyperboloid")
+    # The tokkuri's creased neck lies between two convex surfaces (the paper's "Ellipsoids").
+    assert by["tokkuri"]["generated"]["constriction"] > 0 and valid(by["tokkuri"], "constriction")
 
 
 def test_waist_grasps_sit_at_the_manifest_constrictions(plans):
     manifest, by, _ = plans
-    for name in ("pet_bottle_2", "squeeze_bottle", "tokkuri"):
+    for name, surface in (("pet_bottle_2", "hyperboloid"), ("squeeze_bottle", "hyperboloid"),
+                          ("tokkuri", "constriction")):
         heights = [c["z_m"] for c in manifest[name]["constrictions"]]
-        hyp = valid(by[name], "hyperboloid")
+        hyp = valid(by[name], surface)
         assert hyp, name
         best = hyp[0]  # sorted by rank
         z = best["position_m"][2]

@@ -280,7 +280,10 @@ def test_happy_path_planned_constriction_grasp(planned, client, raw):
     assert r.status == S.OK, r.message
     check_echo(r, rid, client.sender, cand.candidate_id)
     assert r.held and not r.dropped and r.failure_reason == TR.REASON_NONE, (r.message, r.failure_message)
-    assert r.max_torque_sustained_nm > 0.1, r.message
+    # The torque it sustains is what the plan predicts for the grip it got, mu sum(e_n) x grip,
+    # within 40 % (the creased neck at 2 mm: about 10 N and 0.06 N*m).
+    predicted = cand.mu_sum_e_n_m * r.grip_force_n
+    assert 0.6 * predicted < r.max_torque_sustained_nm < 1.4 * predicted, (predicted, r.message)
     assert r.contact_count > 0 and r.grip_force_n > 0 and r.sim_time_s > 0 and r.wall_time_s > 0
     assert r.phase_reached == ES.DONE
     assert "mesh from objects/tokkuri.ply" in r.message
@@ -332,10 +335,12 @@ def test_happy_path_planned_constriction_grasp(planned, client, raw):
     assert times == sorted(times) and times[-1] == pytest.approx(r.sim_time_s, abs=0.05), times
     view = images["LIFT"][: size[1]]
     red, green, blue = view[..., 0], view[..., 1], view[..., 2]
-    grey = (abs(red - green) < 14) & (abs(green - blue) < 14) & (red > 140) & (red < 240)
+    # The object is light grey (shaded 100..240; the gripper's housing is darker than 90, the
+    # background white): at least 0.5 % of the view, though the gripper hides part of it.
+    grey = (abs(red - green) < 14) & (abs(green - blue) < 14) & (red > 100) & (red < 240)
     pad0 = (red > 150) & (green < 90) & (blue < 90)
     pad1 = (blue > 150) & (red < 90) & (green < 140)
-    assert grey.sum() > 0.01 * size[0] * size[1], f"object not visible ({grey.sum()} light grey px)"
+    assert grey.sum() > 0.005 * size[0] * size[1], f"object not visible ({grey.sum()} light grey px)"
     assert pad0.sum() >= 8 and pad1.sum() >= 8, f"pads not visible ({pad0.sum()} red, {pad1.sum()} blue px)"
 
 

@@ -8,10 +8,7 @@ own behaviour in more depth.
 import io
 import math
 import os
-import signal
-import subprocess
 import sys
-import tempfile
 import threading
 import time
 
@@ -24,6 +21,8 @@ sys.path.insert(0, os.path.join(REPO, "orchestrator"))
 import lcm  # noqa: E402
 import quadgrasp  # noqa: E402
 import qgbus  # noqa: E402
+import bus_procs  # noqa: E402
+from bus_procs import Daemon, sim_exe  # noqa: E402
 from qgorch.client import PHASES, BusError, PlannerClient  # noqa: E402
 
 S = quadgrasp.status
@@ -65,39 +64,13 @@ def side_grasp(r=0.03, z=0.06):
     return c
 
 
-class Proc:
-    def __init__(self, name, args):
-        self.name = name
-        self.log = tempfile.NamedTemporaryFile("w+", prefix=f"{name}-", suffix=".log", delete=False)
-        self.proc = subprocess.Popen(args, stdout=self.log, stderr=subprocess.STDOUT)
-
-    def text(self):
-        with open(self.log.name) as f:
-            return f.read()
-
-    def stop(self, sig=signal.SIGTERM, timeout=15):
-        if self.proc.poll() is None:
-            self.proc.send_signal(sig)
-        try:
-            return self.proc.wait(timeout)
-        except subprocess.TimeoutExpired:
-            self.proc.kill()
-            self.proc.wait()
-            raise AssertionError(f"{self.name} did not stop within {timeout} s:\n{self.text()}")
-
-
 def start(kind, iid, queue=4):
-    if not qgbus.in_private_bus():
-        pytest.fail("run inside scripts/privbus (CTest executor_contract does)")
+    bus_procs.require_privbus("test_executor_contract.py")
     if kind == "sim":
-        exe = os.environ.get("QG_SIM", "")
-        if not os.access(exe, os.X_OK):
-            pytest.fail(f"QG_SIM={exe!r} is not an executable: build the project (CTest sets it)")
-        return Proc(iid, [exe, "--instance-id", iid, "--queue", str(queue), "--heartbeat-period", "0.2",
-                          "--model-root", os.path.join(REPO, "models")])
-    return Proc(iid, [sys.executable, os.path.join(REPO, "tests", "python", "fake_driver.py"),
-                      "--instance-id", iid, "--queue", str(queue), "--heartbeat-period", "0.2",
-                      "--phase-s", "0.05"])
+        return Daemon.of(sim_exe(), iid, "--queue", str(queue), "--heartbeat-period", "0.2")
+    return Daemon([sys.executable, os.path.join(REPO, "tests", "python", "fake_driver.py"),
+                   "--instance-id", iid, "--queue", str(queue), "--heartbeat-period", "0.2",
+                   "--phase-s", "0.05"], iid)
 
 
 class ResultCounter:
@@ -138,8 +111,8 @@ def executor(request):
 @pytest.fixture
 def client(executor):
     kind, p = executor
-    c = PlannerClient(target=p.name, resend_s=1.0)
-    hb = c.wait_for_executor(timeout=20, instance_id=p.name)
+    c = PlannerClient(target=p.instance_id, resend_s=1.0)
+    hb = c.wait_for_executor(timeout=20, instance_id=p.instance_id)
     assert hb.role == ("sim" if kind == "sim" else "driver")
     yield c
     c.close()
@@ -165,14 +138,14 @@ def test_a_trial_streams_its_phases_and_ends_with_one_result(client, executor):
     r = trial.result
     assert r.status == S.OK, r.message
     assert r.request_id == trial.request_id and r.sender == client.sender
-    assert r.responder == executor[1].name and r.candidate_id == 5 and r.object_id == "cyl"
+    assert r.responder == executor[1].instance_id and r.candidate_id == 5 and r.object_id == "cyl"
     assert r.held and not r.dropped and r.failure_reason == 0, r.message
     assert r.max_torque_sustained_nm > 0 and r.grip_force_n > 0 and r.contact_count >= 2
     assert r.phase_reached == ES.DONE and r.sim_time_s > 0 and r.wall_time_s > 0
     assert trial.phases == list(PHASES[:9]), trial.phases  # QUEUED .. DONE, in order
     for s in trial.statuses:
         assert (s.request_id, s.sender, s.responder, s.candidate_id) == \
-            (trial.request_id, client.sender, executor[1].name, 5)
+            (trial.request_id, client.sender, executor[1].instance_id, 5)
         assert s.status == S.OK
     assert trial.arm_states, "no arm_state streamed"
     for a in trial.arm_states:
@@ -214,8 +187,8 @@ def test_a_second_request_is_queued_or_refused_and_says_which(executor):
     kind, _ = executor
     p = start(kind, f"contract-{kind}-q1", queue=1)
     try:
-        with PlannerClient(target=p.name, resend_s=1.0) as a, PlannerClient(target=p.name, resend_s=1.0) as b:
-            a.wait_for_executor(timeout=20, instance_id=p.name)
+        with PlannerClient(target=p.instance_id, resend_s=1.0) as a, PlannerClient(target=p.instance_id, resend_s=1.0) as b:
+            a.wait_for_executor(timeout=20, instance_id=p.instance_id)
             out = {}
             accepted = threading.Event()
             # A long hold (20 s simulated: about 0.5 s of the simulator's wall time, 1 s of the

@@ -11,7 +11,6 @@ import os
 import signal
 import subprocess
 import sys
-import tempfile
 import threading
 import time
 
@@ -23,6 +22,8 @@ sys.path.insert(0, os.path.join(REPO, "orchestrator"))
 import lcm  # noqa: E402
 import quadgrasp  # noqa: E402
 import qgbus  # noqa: E402
+import bus_procs  # noqa: E402
+from bus_procs import planner_exe  # noqa: E402
 from qgorch.client import BusError, BusTimeout, PlannerClient, settings  # noqa: E402
 
 MODELS = os.path.join(REPO, "models")
@@ -31,43 +32,12 @@ FAST = dict(error_levels_m=[1e-3])  # one clustering level: quicker plans in tes
 
 
 def require_privbus():
-    if not qgbus.in_private_bus():
-        pytest.fail("these tests use UDP multicast and must run inside scripts/privbus "
-                    "(scripts/privbus .venv/bin/python -m pytest tests/python/test_planner_bus.py)")
+    bus_procs.require_privbus("test_planner_bus.py")
 
 
-def planner_exe():
-    p = os.environ.get("QG_PLANNER", "")
-    if not os.access(p, os.X_OK):
-        pytest.fail(f"QG_PLANNER={p!r} is not an executable: build the project (CTest sets it)")
-    return p
-
-
-class Daemon:
-    """A quadgrasp_planner process with its log in a file."""
-
-    def __init__(self, instance_id, *args):
-        self.instance_id = instance_id
-        self.log = tempfile.NamedTemporaryFile("w+", prefix=f"{instance_id}-", suffix=".log", delete=False)
-        self.args = [planner_exe(), "--instance-id", instance_id, "--model-root", MODELS, *args]
-        self.proc = subprocess.Popen(self.args, stdout=self.log, stderr=subprocess.STDOUT)
-
-    def alive(self):
-        return self.proc.poll() is None
-
-    def text(self):
-        with open(self.log.name) as f:
-            return f.read()
-
-    def stop(self, sig=signal.SIGTERM, timeout=10):
-        if self.alive():
-            self.proc.send_signal(sig)
-        try:
-            return self.proc.wait(timeout)
-        except subprocess.TimeoutExpired:
-            self.proc.kill()
-            self.proc.wait()
-            raise AssertionError(f"{self.instance_id} did not stop within {timeout} s after {sig}")
+def Daemon(instance_id, *args):
+    """A quadgrasp_planner with its log in a file."""
+    return bus_procs.Daemon.of(planner_exe(), instance_id, *args)
 
 
 @pytest.fixture(scope="module")

@@ -17,7 +17,6 @@ import os
 import signal
 import subprocess
 import sys
-import tempfile
 import threading
 import time
 
@@ -30,6 +29,8 @@ import lcm  # noqa: E402
 import numpy as np  # noqa: E402
 import quadgrasp  # noqa: E402
 import qgbus  # noqa: E402
+import bus_procs  # noqa: E402
+from bus_procs import Daemon, planner_exe, sim_exe  # noqa: E402
 from qgorch.client import PHASES, ExecutorLost, BusTimeout, PlannerClient, settings  # noqa: E402
 
 MODELS = os.path.join(REPO, "models")
@@ -45,55 +46,11 @@ RUN_PHASES = ["QUEUED", "PLANNING_PATH", "PRE_GRASP", "APPROACH", "CLOSE", "LIFT
 
 
 def require_privbus():
-    if not qgbus.in_private_bus():
-        pytest.fail("these tests use UDP multicast and must run inside scripts/privbus "
-                    "(scripts/privbus .venv/bin/python -m pytest tests/python/test_sim_bus.py)")
-
-
-def exe(var, what):
-    p = os.environ.get(var, "")
-    if not os.access(p, os.X_OK):
-        pytest.fail(f"{var}={p!r} is not an executable {what}: build the project (CTest sets it)")
-    return p
-
-
-def planner_exe():
-    return exe("QG_PLANNER", "(quadgrasp_planner)")
-
-
-def sim_exe():
-    return exe("QG_SIM", "(quadgrasp_sim)")
-
-
-class Daemon:
-    """A quadgrasp_planner or quadgrasp_sim process with its log in a file."""
-
-    def __init__(self, program, instance_id, *args):
-        self.instance_id = instance_id
-        self.log = tempfile.NamedTemporaryFile("w+", prefix=f"{instance_id}-", suffix=".log", delete=False)
-        self.args = [program, "--instance-id", instance_id, "--model-root", MODELS, *args]
-        self.proc = subprocess.Popen(self.args, stdout=self.log, stderr=subprocess.STDOUT)
-
-    def alive(self):
-        return self.proc.poll() is None
-
-    def text(self):
-        with open(self.log.name) as f:
-            return f.read()
-
-    def stop(self, sig=signal.SIGTERM, timeout=15):
-        if self.alive():
-            self.proc.send_signal(sig)
-        try:
-            return self.proc.wait(timeout)
-        except subprocess.TimeoutExpired:
-            self.proc.kill()
-            self.proc.wait()
-            raise AssertionError(f"{self.instance_id} did not stop within {timeout} s after {sig}")
+    bus_procs.require_privbus("test_sim_bus.py")
 
 
 def Sim(instance_id, *args):
-    return Daemon(sim_exe(), instance_id, "--heartbeat-period", "0.2", *args)
+    return Daemon.of(sim_exe(), instance_id, "--heartbeat-period", "0.2", *args)
 
 
 class Raw:
@@ -170,7 +127,7 @@ class Raw:
 @pytest.fixture(scope="module")
 def planner():
     require_privbus()
-    d = Daemon(planner_exe(), PLANNER_ID, "--heartbeat-period", "0.2")
+    d = Daemon.of(planner_exe(), PLANNER_ID, "--heartbeat-period", "0.2")
     yield d
     rc = d.stop()
     assert rc == 0, d.text()
@@ -610,7 +567,7 @@ def test_kill9_during_trial_then_restart(planned):
 def test_sigterm_cancels_the_running_and_the_queued(planned, raw):
     require_privbus()
     iid = "qgtest-term"
-    d = Daemon(sim_exe(), iid, "--heartbeat-period", "0.05")
+    d = Daemon.of(sim_exe(), iid, "--heartbeat-period", "0.05")
     try:
         raw.heartbeat(iid, timeout=15)
         raw.send(request_msg("t-run", planned, target=iid, hold_time_s=60, max_sim_time_s=90).encode())

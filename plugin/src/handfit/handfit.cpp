@@ -4,6 +4,7 @@
 
 #include <algorithm>
 #include <cmath>
+#include <cstring>
 #include <sstream>
 #include <stdexcept>
 
@@ -183,6 +184,27 @@ HandFitResult fit_hand(const Eigen::Isometry3d& X_OG, double probe_opening, cons
     throw std::invalid_argument("fit_hand: bad options (bounds >= 0, max_evaluations >= 1, "
                                 "depth_tolerance > 0, stroke_max > stroke_min)");
 
+  // The clearance callback, asked again only for another pose or opening: the fit asks for the
+  // same one twice when the final centring step is kept (its check, then the result's). The
+  // callback is a function of its arguments, so the repeat is the same number; the arguments
+  // are compared bit for bit.
+  struct {
+    bool have = false;
+    Eigen::Matrix4d X;
+    double opening = 0.0, value = 0.0;
+  } last_clearance;
+  const auto clearance = [&](const Eigen::Isometry3d& X, double opening) {
+    if (last_clearance.have && std::memcmp(&opening, &last_clearance.opening, sizeof opening) == 0 &&
+        std::memcmp(X.matrix().data(), last_clearance.X.data(), sizeof(double) * 16) == 0)
+      return last_clearance.value;
+    const double c = object.clearance(X, opening);
+    last_clearance.have = true;
+    last_clearance.X = X.matrix();
+    last_clearance.opening = opening;
+    last_clearance.value = c;
+    return c;
+  };
+
   Problem p;
   p.X0 = X_OG;
   p.probe = probe_opening;
@@ -207,11 +229,11 @@ HandFitResult fit_hand(const Eigen::Isometry3d& X_OG, double probe_opening, cons
   x[1] = std::clamp(0.5 * (e0.g0 - e0.g1), -options.max_translation, options.max_translation);
   if (object.clearance) {
     const Eval ec = p.evaluate(x);
-    p.clearance0 = object.clearance(apply(X_OG, x), std::clamp(ec.width, options.stroke_min, options.stroke_max));
+    p.clearance0 = clearance(apply(X_OG, x), std::clamp(ec.width, options.stroke_min, options.stroke_max));
     if (p.clearance0 < options.min_clearance) {
       // The centred pose is blocked: fall back to the candidate pose itself.
       x[1] = 0;
-      p.clearance0 = object.clearance(X_OG, std::clamp(e0.width, options.stroke_min, options.stroke_max));
+      p.clearance0 = clearance(X_OG, std::clamp(e0.width, options.stroke_min, options.stroke_max));
     }
     std::copy(x, x + 6, p.x_start);
   }
@@ -264,7 +286,7 @@ HandFitResult fit_hand(const Eigen::Isometry3d& X_OG, double probe_opening, cons
     const Eval ec = p.evaluate(xc);
     bool ok = ec.contact && std::abs(ec.g0 - ec.g1) < std::abs(eb.g0 - eb.g1);
     if (ok && object.clearance)
-      ok = object.clearance(apply(X_OG, xc), std::clamp(ec.width, options.stroke_min, options.stroke_max)) >=
+      ok = clearance(apply(X_OG, xc), std::clamp(ec.width, options.stroke_min, options.stroke_max)) >=
            options.min_clearance;
     xs.assign(ok ? xc : xb, (ok ? xc : xb) + 6);
   }
@@ -277,7 +299,7 @@ HandFitResult fit_hand(const Eigen::Isometry3d& X_OG, double probe_opening, cons
   out.clearance = NAN;
   if (object.clearance && ef.contact) {
     const double w = std::clamp(ef.width, options.stroke_min, options.stroke_max);
-    out.clearance = object.clearance(out.X_OG, w);
+    out.clearance = clearance(out.X_OG, w);
   }
   out.iterations = p.evaluations;
   if (!out.reason.empty()) return out;

@@ -44,6 +44,7 @@ struct HandFitObject {
   /// Unit outward normal of the surface at a point near it; empty: the alignment term is 0.
   std::function<Eigen::Vector3d(const Eigen::Vector3d&)> normal;
   /// Clearance of palm and fingers (m, < 0 penetrating) at a pose and opening; empty: none.
+  /// A function of its arguments: the fit asks again only for another pose or opening.
   std::function<double(const Eigen::Isometry3d&, double)> clearance;
 };
 

@@ -1,11 +1,15 @@
 // Hand fit (stage 8): an off-centre, tilted grasp on a sphere and on a cylinder is pulled back
 // to seat both pads at the same depth with centred contacts; a clearance constraint that forbids
-// the optimum is respected and reported; a pose that misses keeps its reason; bad input throws.
+// the optimum is respected and reported, and asked once per pose and opening; a pose that misses
+// keeps its reason; bad input throws.
 #include "handfit/handfit.hpp"
 
 #include <gtest/gtest.h>
 
+#include <algorithm>
 #include <cmath>
+#include <utility>
+#include <vector>
 
 namespace quadgrasp {
 namespace {
@@ -111,6 +115,33 @@ TEST(HandFit, ClearanceConstraintIsRespected) {
   obj.clearance = nullptr;
   const HandFitResult free = fit_hand(X0, 2 * r + 0.02, pad, obj);
   EXPECT_NEAR(free.X_OG.translation().z(), 0.0, 1e-3);
+}
+
+// The fit asks the clearance once per pose and opening: when the final centring step is kept,
+// the result's clearance is that step's check, not a second query at the same pose.
+TEST(HandFit, ClearanceIsAskedOncePerPoseAndOpening) {
+  const double r = 0.03;
+  const PadSpec pad{0.02, 0.03};
+  HandFitObject obj = object_of(sphere_quadric(r), pad);
+  std::vector<std::pair<Eigen::Matrix4d, double>> asked;
+  const auto clearance = [](const Eigen::Isometry3d& X, double opening) {
+    return 0.02 - 0.1 * std::abs(X.translation().z()) - 0.01 * opening;
+  };
+  obj.clearance = [&](const Eigen::Isometry3d& X, double opening) {
+    asked.emplace_back(X.matrix(), opening);
+    return clearance(X, opening);
+  };
+  const Eigen::Isometry3d X0 = pose(Eigen::Vector3d(0.0, 0.003, -0.004), 0.15, Eigen::Vector3d(1, 0, 1));
+  HandFitOptions opt;
+  const HandFitResult res = fit_hand(X0, 2 * r + 0.02, pad, obj, opt);
+  EXPECT_TRUE(res.converged) << res.reason;
+  ASSERT_GE(asked.size(), 2u);
+  for (std::size_t i = 0; i < asked.size(); ++i)
+    for (std::size_t j = 0; j < i; ++j)
+      EXPECT_FALSE(asked[i].first == asked[j].first && asked[i].second == asked[j].second) << i << " repeats " << j;
+  // The result's clearance is the callback's at the fitted pose and the contact width.
+  EXPECT_EQ(res.clearance, clearance(res.X_OG, std::clamp(res.contact_width, opt.stroke_min, opt.stroke_max)));
+  EXPECT_EQ(asked.back().first, res.X_OG.matrix());
 }
 
 TEST(HandFit, MissKeepsItsReason) {

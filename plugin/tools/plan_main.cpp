@@ -8,6 +8,7 @@
 #include "mesh/mesh.hpp"
 #include "planner/planner.hpp"
 
+#include <cerrno>
 #include <cmath>
 #include <cstdio>
 #include <cstdlib>
@@ -44,6 +45,8 @@ const char* kUsage =
     "  --method M        e_n from: auto | closed | quadric | mesh (default auto = quadric)\n"
     "  --gripper FILE    gripper description (default models/gripper.json)\n"
     "  --no-table        no support plane; --no-reach: skip the PA10 reach check\n"
+    "  --threads N       evaluate the candidates on N threads (default 0 = one per core, at\n"
+    "                    most 8; 1 = serial); the plan is the same for any N\n"
     "  --json PATH       write every candidate as JSON to PATH ('-' for stdout)\n"
     "  --models-dir DIR  where the bundled models are (default: the source tree's models/)\n"
     "  -q, --quiet       no table\n";
@@ -185,6 +188,14 @@ int main(int argc, char** argv) {
       settings.support_plane = false;
     } else if (a == "--no-reach") {
       settings.check_reach = false;
+    } else if (a == "--threads") {
+      const std::string v = value(a);
+      char* end = nullptr;
+      errno = 0;
+      const long n = std::strtol(v.c_str(), &end, 10);
+      if (v.empty() || *end != '\0' || errno == ERANGE || n < 0 || n > 64)
+        usage_error("--threads wants a whole number of threads in 0..64 (0 = one per core), got '" + v + "'");
+      settings.threads = static_cast<int>(n);
     } else if (a == "--json") {
       json_path = value(a);
     } else if (a == "--models-dir") {

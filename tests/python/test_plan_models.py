@@ -7,7 +7,8 @@ default placement with the bundled gripper:
   waists and necks (tokkuri: its neck);
 - every candidate is accounted for (valid + excluded by reason == generated), excluded ones say
   why, valid ones carry their contact numbers;
-- the result is deterministic (two runs, identical JSON).
+- the result is deterministic (two runs, identical JSON), and the same serial (--threads 1) as
+  on the default threads.
 
 Whether the best constriction grasp outranks the best convex one is a measured outcome, written
 to docs/planning.md by scripts/plan_table.py, not asserted here object by object."""
@@ -105,7 +106,8 @@ def test_every_candidate_accounted_for(plans):
 
 def test_deterministic(plans):
     _, _, first = plans
-    again = run_plan("--json", "-", "-q", str(MODELS / "tokkuri.ply"), str(MODELS / "duck.ply"))
+    # The first run on the default threads (one per core), this one serial.
+    again = run_plan("--json", "-", "-q", "--threads", "1", str(MODELS / "tokkuri.ply"), str(MODELS / "duck.ply"))
     assert again.returncode == 0
     a = {o["name"]: o for o in json.loads(first)}
     b = {o["name"]: o for o in json.loads(again.stdout)}
@@ -122,6 +124,9 @@ def test_bad_command_lines():
     assert r.returncode == 2 and "--method must be auto, closed, quadric or mesh" in r.stderr
     r = run_plan("--gripper", "/nonexistent/gripper.json")
     assert r.returncode == 2 and "/nonexistent/gripper.json" in r.stderr
+    for bad in ("-1", "65", "two", "1.5", ""):
+        r = run_plan("--threads", bad)
+        assert r.returncode == 2 and f"--threads wants a whole number of threads in 0..64 (0 = one per core), got '{bad}'" in r.stderr
     r = run_plan("/nonexistent/mesh.ply")
     assert r.returncode == 1 and "/nonexistent/mesh.ply" in r.stderr
 

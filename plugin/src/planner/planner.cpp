@@ -8,13 +8,19 @@
 #include "surfaces/surfaces.hpp"
 
 #include <algorithm>
+#include <atomic>
 #include <chrono>
 #include <cmath>
 #include <cstring>
+#include <deque>
+#include <exception>
 #include <list>
+#include <mutex>
 #include <optional>
 #include <set>
 #include <sstream>
+#include <system_error>
+#include <thread>
 
 namespace quadgrasp {
 
@@ -87,6 +93,7 @@ void PlannerSettings::validate() const {
   require(finite_positive(handfit_tolerance), "handfit_tolerance", handfit_tolerance, "must be > 0");
   require(max_candidates >= 0, "max_candidates", max_candidates, "must be >= 0");
   require(surface_types >= 0 && surface_types < 32, "surface_types", surface_types, "must be a bitmask of 1..4");
+  require(threads >= 0 && threads <= 64, "threads", threads, "must be in 0..64 (0 = one per core, at most 8)");
   if (!X_WO.matrix().allFinite()) throw PlanError("planner settings: the placement X_WO is not finite");
   const Eigen::Matrix3d R = X_WO.linear();
   if ((R.transpose() * R - Eigen::Matrix3d::Identity()).norm() > 1e-6 || R.determinant() < 0)
@@ -102,6 +109,11 @@ void PlannerSettings::validate() const {
   } catch (const std::exception& e) {
     throw PlanError(std::string("planner settings: arm: ") + e.what());
   }
+}
+
+int planner_threads(int setting) {
+  if (setting > 0) return setting;
+  return static_cast<int>(std::clamp(std::thread::hardware_concurrency(), 1u, 8u));
 }
 
 std::string mesh_hash(const Mesh& mesh) {
@@ -226,6 +238,71 @@ std::string twin_key(const Candidate& c, double level) {
   return k.str();
 }
 
+// f(i) for every i in [0, n) on up to `threads` threads, the calling one among them; the
+// indices are handed out one at a time in increasing order. f must not throw. A thread that
+// cannot be started is done without (the others, at least the caller, take its share).
+template <class F>
+void parallel_for(int threads, std::size_t n, const F& f) {
+  const std::size_t t = std::min(static_cast<std::size_t>(std::max(threads, 1)), n);
+  if (t <= 1) {
+    for (std::size_t i = 0; i < n; ++i) f(i);
+    return;
+  }
+  std::atomic<std::size_t> next{0};
+  const auto run = [&] {
+    for (std::size_t i; (i = next.fetch_add(1, std::memory_order_relaxed)) < n;) f(i);
+  };
+  std::vector<std::thread> pool;
+  pool.reserve(t - 1);
+  for (std::size_t k = 1; k < t; ++k) {
+    try {
+      pool.emplace_back(run);
+    } catch (...) {  // std::system_error: no more threads now
+      break;
+    }
+  }
+  run();
+  for (std::thread& th : pool) th.join();
+}
+
+// A thread joined when it goes.
+struct Joiner {
+  std::thread t;
+  Joiner() = default;
+  Joiner(const Joiner&) = delete;
+  Joiner& operator=(const Joiner&) = delete;
+  ~Joiner() {
+    if (t.joinable()) t.join();
+  }
+};
+
+// One candidate on its way through the checks (Planner::plan): written by one thread at a
+// time, read by the next phase after the threads have joined.
+struct Item {
+  PlanCandidate pc;
+  std::optional<Exclusion> ex;       // the exclusion, once one check fails
+  bool fit = false;                  // passed the checks before the hand fit
+  std::string tkey;                  // its twin key (when `fit`)
+  std::size_t primary = 0;           // the item whose hand fit it has (itself for a primary)
+  bool has_twins = false;
+  std::optional<Exclusion> fit_ex;   // a primary's hand fit, contact and stability verdict
+  PlanCandidate fitted;              // a primary with twins: its candidate as fitted
+  // The object model the pads press on.
+  bool two = false;                  // a constriction: two quadrics cut by a plane
+  const Quadric* q1 = nullptr;       // the (first) target cluster's quadric
+  Constriction cons;
+  std::vector<QuadricPatch> patches;
+  const std::vector<int>* target = nullptr;  // the target patch's faces (sorted)
+  double ms_collision = 0, ms_contact = 0, ms_handfit = 0, ms_reach = 0;
+  std::exception_ptr error;          // raised while evaluating it
+};
+
+// The faces of one (level, clusters) target, built once by the first candidate that needs them.
+struct TargetSlot {
+  std::once_flag once;
+  std::vector<int> faces;
+};
+
 }  // namespace
 
 struct Planner::Impl {
@@ -283,11 +360,34 @@ PlanResult Planner::plan(const PlanRequest& request) {
   if (!obj) {
     obj = std::make_shared<ObjectData>();
     obj->hash = res.mesh_hash;
+    // The collision scene does not need the merge tree: with threads it is built beside it
+    // ("collision_scene" is then the wait for it after the tree).
+    std::unique_ptr<CollisionScene> scene;
+    std::exception_ptr scene_error;
+    const auto build_scene = [&] {
+      try {
+        scene = std::make_unique<CollisionScene>(mesh);
+      } catch (...) {
+        scene_error = std::current_exception();
+      }
+    };
+    Joiner scene_thread;  // joined before `scene` goes, also when the tree throws
+    if (planner_threads(S.threads) > 1) {
+      try {
+        scene_thread.t = std::thread(build_scene);
+      } catch (...) {  // no thread: built after the tree
+      }
+    }
     obj->tree = build_merge_tree(mesh);
     obj->com = center_of_mass(mesh);
     for (const auto& v : mesh.vertices) obj->rho = std::max(obj->rho, (v - obj->com).norm());
     stage_done("clustering");
-    obj->scene = std::make_unique<CollisionScene>(mesh);
+    if (scene_thread.t.joinable())
+      scene_thread.t.join();
+    else
+      build_scene();
+    if (scene_error) std::rethrow_exception(scene_error);
+    obj->scene = std::move(scene);
     impl_->insert(obj);
     stage_done("collision_scene");
   } else {
@@ -343,18 +443,111 @@ PlanResult Planner::plan(const PlanRequest& request) {
   const Eigen::Vector3d plane_p = X_OW * Eigen::Vector3d(0, 0, S.support_plane_height);
   const Eigen::Vector3d plane_n = X_OW.linear() * Eigen::Vector3d::UnitZ();
 
-  double ms_collision = 0, ms_contact = 0, ms_handfit = 0, ms_reach = 0;
   auto since = [](Clock::time_point t) {
     return std::chrono::duration<double, std::milli>(Clock::now() - t).count();
   };
 
-  res.candidates.reserve(work.size());
-  std::map<std::string, std::pair<PlanCandidate, std::optional<Exclusion>>> twins;
-  int next_id = 1;
-  for (Work& w : work) {
+  // Per-plan constants of the checks below.
+  ContactOptions fit_opts;  // the pads during the first-touch probe and the hand fit
+  fit_opts.depth = S.pad_depth;
+  fit_opts.stiffness = G.pad.stiffness_pa_per_m;
+  fit_opts.grid = S.handfit_grid;
+  HandFitOptions hopt;
+  hopt.max_evaluations = S.handfit_max_evaluations;
+  hopt.depth_tolerance = S.handfit_tolerance;
+  hopt.stroke_min = G.stroke.min_opening_m;
+  hopt.stroke_max = G.stroke.max_opening_m;
+  hopt.depth = S.pad_depth;
+  hopt.stiffness = G.pad.stiffness_pa_per_m;
+  hopt.clearance_lever = 0.0;
+  for (const GripperBox& b : gripper_boxes(G, G.stroke.max_opening_m))
+    if (b.part == "palm" || b.part == "finger0" || b.part == "finger1")
+      hopt.clearance_lever = std::max(hopt.clearance_lever, b.X_GB.translation().norm() + 0.5 * b.size.norm());
+  CollisionRequest creq;            // the hand fit's clearance
+  creq.check_pads = false;          // pads press into the target by design
+  creq.compute_clearance = true;
+  const std::vector<int> none;      // the rigid parts may touch nothing, the target included
+
+  // The candidates are evaluated in phases, each phase's items on `threads` threads; an item
+  // only writes its own Item, and reads the shared object data (mesh, cuts, collision scene),
+  // which nothing writes during the loop. The result is the same as evaluating the candidates
+  // one after the other in generation order, for any number of threads:
+  //   1. (parallel) per candidate the checks before the hand fit: stroke, support plane on the
+  //      approach, first touch, collision at the approach opening;
+  //   2. (serial) among those that pass, in generation order, the first of each twin key is
+  //      the primary: it computes the hand fit, contact and stability; the later ones with the
+  //      same key (its finger-swapped twins) mirror them;
+  //   3. (parallel) the primaries' hand fit, contact and stability, then their final checks
+  //      (collision at the fitted pose, mesh gap, reach);
+  //   4. (parallel) the twins: the primary's fit mirrored, then their own final checks;
+  //   5. (serial) the candidates in generation order with the counters.
+  // An exception (bad input deep in a stage) is rethrown from the first candidate, in
+  // generation order, that raised one: the one the serial loop would have stopped at.
+  const int threads = planner_threads(S.threads);
+  const std::size_t n = work.size();
+  std::vector<Item> items(n);
+
+  // The target patch (the faces the pads may touch) of each (level, clusters), built once, by
+  // whichever candidate needs it first.
+  std::deque<TargetSlot> target_slots;
+  std::vector<std::size_t> slot_of(n);
+  {
+    std::map<std::pair<double, std::vector<int>>, std::size_t> slots;
+    for (std::size_t i = 0; i < n; ++i) {
+      auto [at, inserted] = slots.emplace(std::make_pair(work[i].level, work[i].cand.clusters), target_slots.size());
+      if (inserted) target_slots.emplace_back();
+      slot_of[i] = at->second;
+    }
+  }
+  const auto target_of = [&](std::size_t i) -> const std::vector<int>& {
+    TargetSlot& s = target_slots[slot_of[i]];
+    std::call_once(s.once, [&] {
+      const Approximation& ap = obj->approx.at(work[i].level);
+      for (int k : work[i].cand.clusters)
+        s.faces.insert(s.faces.end(), ap.clusters[k].faces.begin(), ap.clusters[k].faces.end());
+      std::sort(s.faces.begin(), s.faces.end());
+    });
+    return s.faces;
+  };
+
+  // The surface (quadric) of the target at a point: for a constriction, the one on the point's
+  // side of the cutting plane.
+  const auto quadric_at = [](const Item& it, const Eigen::Vector3d& p) -> const Quadric& {
+    return !it.two || it.cons.plane_normal.dot(p - it.cons.plane_point) <= 0 ? (it.two ? it.cons.first : *it.q1)
+                                                                             : it.cons.second;
+  };
+  // The pads press on the target's bounded surface(s).
+  const auto press_with = [&pad](const Item& it, const PadFrame& f, const ContactOptions& co) {
+    return contact_from_patches(it.patches, f, pad, co);
+  };
+
+  // The gripper against the object (Fig. 3): the rigid parts (palm, fingers) against all of
+  // it, the pads against everything but the target patch (their contact faces set back by
+  // `allowance`); with `approach`, along the approach path too.
+  const auto gripper_hits = [&](const Eigen::Isometry3d& X, double opening, double allowance, bool approach,
+                                const std::vector<int>& target) {
+    CollisionRequest rigid;
+    rigid.check_pads = false;
+    rigid.check_approach = approach;
+    CollisionResult r = obj->scene->check(G, X, opening, none, rigid);
+    CollisionRequest pads;
+    pads.check_palm = pads.check_fingers = false;
+    pads.pad_allowance_m = allowance;
+    pads.check_approach = approach;
+    const CollisionResult rp = obj->scene->check(G, X, opening, target, pads);
+    if (!r.collides && rp.collides) r.part = rp.part;
+    r.flags |= rp.flags;
+    r.collides = r.collides || rp.collides;
+    r.object_triangles_hit += rp.object_triangles_hit;
+    return r;
+  };
+
+  // ---- phase 1: the checks before the hand fit ----
+  const auto precheck = [&](std::size_t i, Item& it) {
+    const Work& w = work[i];
     const Candidate& c = w.cand;
-    PlanCandidate pc;
-    pc.id = next_id++;
+    PlanCandidate& pc = it.pc;
+    pc.id = static_cast<int>(i) + 1;
     pc.surface = c.surface;
     pc.pattern = c.pattern;
     pc.clusters = c.clusters;
@@ -366,26 +559,19 @@ PlanResult Planner::plan(const PlanRequest& request) {
     pc.stress_model = c.surface == GraspSurface::kEllipsoid   ? StressModel::kParaboloid
                       : c.surface == GraspSurface::kCylinder ? StressModel::kParabolicCylinder
                                                              : StressModel::kHyperbolicParaboloid;
-    res.generated++;
-    res.generated_by_type[static_cast<int>(c.surface)]++;
-    auto exclude = [&](CandidateStatus s, std::string why) {
-      pc.status = s;
-      pc.reason = std::move(why);
-      res.excluded_by_status[static_cast<int>(s)]++;
-      res.candidates.push_back(std::move(pc));
-    };
+    const auto exclude = [&it](CandidateStatus s, std::string why) { it.ex = Exclusion{s, std::move(why)}; };
 
     // Stroke and bounded surface.
     if (!c.on_surface) {
       exclude(CandidateStatus::kOther, "contact points outside the bounded surface: " + c.reason);
-      continue;
+      return;
     }
     if (pc.opening > G.stroke.max_opening_m || c.width < G.stroke.min_opening_m) {
       exclude(CandidateStatus::kStroke, "object " + num(c.width * 1e3, 3) + " mm wide at the grasp (" +
                                             num(pc.opening * 1e3, 3) + " mm with the approach margin); stroke " +
                                             num(G.stroke.min_opening_m * 1e3, 3) + ".." +
                                             num(G.stroke.max_opening_m * 1e3, 3) + " mm");
-      continue;
+      return;
     }
     // The table: exact for boxes against a half-space, at the approach opening, over the path.
     auto t0 = Clock::now();
@@ -397,90 +583,50 @@ PlanResult Planner::plan(const PlanRequest& request) {
       if (cl < 0) {
         pc.collision_flags |= 2;
         pc.clearance = cl;
-        ms_collision += since(t0);
+        it.ms_collision += since(t0);
         exclude(CandidateStatus::kCollision, "the gripper goes " + num(-cl * 1e3, 3) +
                                                  " mm into the support plane on the approach");
-        continue;
+        return;
       }
     }
-    ms_collision += since(t0);
+    it.ms_collision += since(t0);
 
     // The object model the pads press on: the target quadric(s).
     const Approximation& ap = obj->approx.at(w.level);
     const SurfaceSet& ss = obj->surfaces.at(w.level);
-    std::vector<int> target;
-    for (int k : c.clusters) target.insert(target.end(), ap.clusters[k].faces.begin(), ap.clusters[k].faces.end());
-    std::sort(target.begin(), target.end());
-    const bool two = c.surface == GraspSurface::kConstriction;
-    Constriction cons;
-    const Quadric& q1 = ap.clusters[c.clusters[0]].fit.quadric;
-    if (two) {
+    it.two = c.surface == GraspSurface::kConstriction;
+    it.q1 = &ap.clusters[c.clusters[0]].fit.quadric;
+    if (it.two) {
       const Boundary& bd = ss.boundaries[c.boundary];
-      cons.first = ap.clusters[bd.cluster_a].fit.quadric;
-      cons.second = ap.clusters[bd.cluster_b].fit.quadric;
-      cons.plane_point = bd.ccp_point;
-      cons.plane_normal = bd.ccp_normal;
+      it.cons.first = ap.clusters[bd.cluster_a].fit.quadric;
+      it.cons.second = ap.clusters[bd.cluster_b].fit.quadric;
+      it.cons.plane_point = bd.ccp_point;
+      it.cons.plane_normal = bd.ccp_normal;
     }
     // The pads press on the target's bounded surface(s) only (the fitted quadric beyond the
     // cluster, e.g. a hyperboloid's far flare, is not the object), grown by 2 mm.
     const double bound_tol = 0.002;
-    std::vector<QuadricPatch> patches;
-    if (two) {
+    if (it.two) {
       const Boundary& bd = ss.boundaries[c.boundary];
-      patches = {patch_of(ss.surfaces[bd.cluster_a], cons.first, bound_tol),
-                 patch_of(ss.surfaces[bd.cluster_b], cons.second, bound_tol)};
-      patches[0].has_plane = patches[1].has_plane = true;
-      patches[0].plane_point = patches[1].plane_point = cons.plane_point;
-      patches[0].plane_normal = cons.plane_normal;
-      patches[1].plane_normal = -cons.plane_normal;
+      it.patches = {patch_of(ss.surfaces[bd.cluster_a], it.cons.first, bound_tol),
+                    patch_of(ss.surfaces[bd.cluster_b], it.cons.second, bound_tol)};
+      it.patches[0].has_plane = it.patches[1].has_plane = true;
+      it.patches[0].plane_point = it.patches[1].plane_point = it.cons.plane_point;
+      it.patches[0].plane_normal = it.cons.plane_normal;
+      it.patches[1].plane_normal = -it.cons.plane_normal;
     } else {
-      patches = {patch_of(ss.surfaces[c.clusters[0]], q1, bound_tol)};
+      it.patches = {patch_of(ss.surfaces[c.clusters[0]], *it.q1, bound_tol)};
     }
-    auto press_with = [&](const PadFrame& f, const ContactOptions& co) {
-      return contact_from_patches(patches, f, pad, co);
-    };
-    ContactOptions fit_opts;
-    fit_opts.depth = S.pad_depth;
-    fit_opts.stiffness = G.pad.stiffness_pa_per_m;
-    fit_opts.grid = S.handfit_grid;
-    HandFitObject hobj;
-    hobj.press = [&](const PadFrame& f) { return press_with(f, fit_opts); };
-    hobj.normal = [&](const Eigen::Vector3d& p) {
-      const Quadric& q = !two || cons.plane_normal.dot(p - cons.plane_point) <= 0 ? (two ? cons.first : q1)
-                                                                                  : cons.second;
-      return Eigen::Vector3d(q.gradient(p).normalized());
-    };
-    CollisionRequest creq;
-    creq.check_pads = false;          // pads press into the target by design
-    creq.compute_clearance = true;
-    const std::vector<int> none;      // the rigid parts may touch nothing, the target included
-    hobj.clearance = [&](const Eigen::Isometry3d& X, double opening) {
-      const CollisionResult r = obj->scene->check(G, X, opening, none, creq);
-      double cl = r.clearance_m;
-      if (S.support_plane) cl = std::min(cl, plane_clearance(G, X, opening, plane_p, plane_n));
-      return cl;
-    };
-    HandFitOptions hopt;
-    hopt.max_evaluations = S.handfit_max_evaluations;
-    hopt.depth_tolerance = S.handfit_tolerance;
-    hopt.stroke_min = G.stroke.min_opening_m;
-    hopt.stroke_max = G.stroke.max_opening_m;
-    hopt.depth = S.pad_depth;
-    hopt.stiffness = G.pad.stiffness_pa_per_m;
-    hopt.clearance_lever = 0.0;
-    for (const GripperBox& b : gripper_boxes(G, G.stroke.max_opening_m))
-      if (b.part == "palm" || b.part == "finger0" || b.part == "finger1")
-        hopt.clearance_lever = std::max(hopt.clearance_lever, b.X_GB.translation().norm() + 0.5 * b.size.norm());
 
     // First touch: the pads pressed from the widest opening onto the target surface(s) give the
     // width the object really has under the pads (a neck's flanks, not only its section).
     {
       const double probe = G.stroke.max_opening_m;
-      const PadContact p0 = press_with(pad_frame(pc.X_OG, probe, 0), fit_opts);
-      const PadContact p1 = press_with(pad_frame(pc.X_OG, probe, 1), fit_opts);
+      const PadContact p0 = press_with(it, pad_frame(pc.X_OG, probe, 0), fit_opts);
+      const PadContact p1 = press_with(it, pad_frame(pc.X_OG, probe, 1), fit_opts);
       if (p0.status != ContactStatus::kOk || p1.status != ContactStatus::kOk) {
         exclude(CandidateStatus::kNoContact, "a pad does not touch the target surface within the stroke");
-        continue;
+        return;
       }
       pc.contact_width = probe - p0.gap_min - p1.gap_min;
       pc.opening = pc.contact_width + 2 * S.approach_margin;
@@ -490,35 +636,16 @@ PlanResult Planner::plan(const PlanRequest& request) {
                                               " mm with the approach margin); stroke " +
                                               num(G.stroke.min_opening_m * 1e3, 3) + ".." +
                                               num(G.stroke.max_opening_m * 1e3, 3) + " mm");
-        continue;
+        return;
       }
     }
 
-    // The gripper against the object (Fig. 3): the rigid parts (palm, fingers) against all of
-    // it, the pads against everything but the target patch (their contact faces set back by
-    // `allowance`); with `approach`, along the approach path too.
-    auto gripper_hits = [&](const Eigen::Isometry3d& X, double opening, double allowance, bool approach) {
-      CollisionRequest rigid;
-      rigid.check_pads = false;
-      rigid.check_approach = approach;
-      CollisionResult r = obj->scene->check(G, X, opening, none, rigid);
-      CollisionRequest pads;
-      pads.check_palm = pads.check_fingers = false;
-      pads.pad_allowance_m = allowance;
-      pads.check_approach = approach;
-      const CollisionResult rp = obj->scene->check(G, X, opening, target, pads);
-      if (!r.collides && rp.collides) r.part = rp.part;
-      r.flags |= rp.flags;
-      r.collides = r.collides || rp.collides;
-      r.object_triangles_hit += rp.object_triangles_hit;
-      return r;
-    };
-
     // Collision at the approach opening, and along the approach path.
+    it.target = &target_of(i);
     t0 = Clock::now();
     {
-      const CollisionResult cr = gripper_hits(pc.X_OG, pc.opening, 0.0, true);
-      ms_collision += since(t0);
+      const CollisionResult cr = gripper_hits(pc.X_OG, pc.opening, 0.0, true, *it.target);
+      it.ms_collision += since(t0);
       if (cr.collides) {
         pc.collision_flags |= cr.flags;
         exclude(CandidateStatus::kCollision, cr.part.empty() ? std::string("gripper collides")
@@ -526,151 +653,136 @@ PlanResult Planner::plan(const PlanRequest& request) {
                                                                     ((cr.flags & 4) && !(cr.flags & 1)
                                                                          ? "on the approach path"
                                                                          : "outside the target surface"));
-        continue;
+        return;
       }
     }
+    it.fit = true;
+    it.tkey = twin_key(c, w.level);
+  };
 
-    // Hand fit, contact and stability. A candidate and its finger-swapped twin (the same grasp
-    // with the closing direction reversed, i.e. turned by pi about the approach axis) give the
-    // same fit and contacts with the pads exchanged: computed once, mirrored for the twin.
-    auto fit_and_evaluate = [&]() -> std::optional<Exclusion> {
-      // Hand fit.
-      t0 = Clock::now();
-      const HandFitResult hf = fit_hand(pc.X_OG, pc.opening, pad, hobj, hopt);
-      pc.handfit_ms = since(t0);
-      ms_handfit += pc.handfit_ms;
-      pc.handfit_converged = hf.converged;
-      pc.handfit_residual = hf.residual;
-      pc.handfit_iterations = hf.iterations;
-      pc.X_OG = hf.X_OG;
-      pc.contact_width = hf.contact_width;
-      pc.opening = std::min(hf.contact_width + 2 * S.approach_margin, G.stroke.max_opening_m);
-      pc.clearance = hf.clearance;
-      if (!hf.converged) {
-        const bool nocontact = hf.reason.find("no contact") != std::string::npos ||
-                               hf.reason.find("lost contact") != std::string::npos;
-        return Exclusion{nocontact ? CandidateStatus::kNoContact
-                                   : hf.reason.find("stroke") != std::string::npos ? CandidateStatus::kStroke
-                                                                                    : CandidateStatus::kHandFit,
-                         "hand fit: " + hf.reason};
-      }
-
-      // Contact and stability at the fitted pose.
-      t0 = Clock::now();
-      ContactOptions co = fit_opts;
-      co.grid = S.contact_grid;
-      std::vector<SoftContact> soft;
-      bool contact_ok = true;
-      int regions = 0;
-      for (int i = 0; i < 2; ++i) {
-        const PadFrame f = pad_frame(pc.X_OG, pc.opening, i);
-        PadContact pcon = S.stress_method == StressMethod::kNumericMesh ? contact_from_mesh(mesh, f, pad, co)
-                                                                        : press_with(f, co);
-        if (pcon.status != ContactStatus::kOk) {
-          contact_ok = false;
-          break;
-        }
-        PadResult& pr = pc.pads[i];
-        pr.area = pcon.area;
-        pr.force = pcon.force;
-        pr.e_n = pcon.e_n;
-        pr.point = pcon.centroid_O;
-        pr.normal = f.n;
-        pr.regions = pcon.regions;
-        pr.region_areas = pcon.region_areas;
-        regions = std::max(regions, pcon.regions);
-        {
-          const Quadric& qs = !two || cons.plane_normal.dot(pcon.centroid_O - cons.plane_point) <= 0
-                                  ? (two ? cons.first : q1) : cons.second;
-          // At the surface: the pressure centroid (a mean of surface points, inside a convex
-          // surface) moved onto the quadric by a few Newton steps along the gradient.
-          Eigen::Vector3d ps = pcon.centroid_O;
-          for (int it = 0; it < 4; ++it) {
-            const Eigen::Vector3d g = qs.gradient(ps);
-            const double gg = g.squaredNorm();
-            if (!(gg > 0)) break;
-            ps -= qs.value(ps) / gg * g;
-          }
-          pr.kappa_u = normal_curvature(qs, ps, f.u, f.n);
-          pr.kappa_v = normal_curvature(qs, ps, f.v, f.n);
-        }
-        if (S.stress_method == StressMethod::kClosedForm && !two) {
-          // The local quadratic model (Table II) at the contact, with the closed forms.
-          const LocalModel lm = local_model(pr.kappa_u, pr.kappa_v, pad, co);
-          if (lm.model != StressModel::kOther) pr.e_n = local_model_en(lm);
-        }
-        pr.max_torque = S.friction_mu * S.grip_force * pr.e_n;
-        pr.contact = std::move(pcon);
-        soft.push_back({pr.point, pr.normal, pr.e_n});
-      }
-      if (!contact_ok) {
-        ms_contact += since(t0);
-        return Exclusion{CandidateStatus::kNoContact, "a pad makes no contact at the fitted pose"};
-      }
-      if (pc.stress_model == StressModel::kHyperbolicParaboloid) pc.contact_condition = regions >= 2 ? 2 : 1;
-      pc.contact_us = 1e3 * since(t0);
-      const auto t_index = Clock::now();
-      const StabilityResult st = stability_index(soft, obj->com, obj->rho, S.friction_mu);
-      pc.index_us = 1e3 * since(t_index);
-      ms_contact += since(t0);
-      pc.stability_index = st.q;
-      pc.mu_sum_e_n = st.mu_sum_e_n;
-      pc.score = st.q;
-      if (!st.force_closure) {
-        return Exclusion{CandidateStatus::kUnstable, "no force closure (mu = " + num(S.friction_mu) + ")"};
-      }
-      return std::nullopt;
+  // ---- the hand fit, contact and stability (a primary) ----
+  const auto fit_and_evaluate = [&](Item& it) -> std::optional<Exclusion> {
+    PlanCandidate& pc = it.pc;
+    HandFitObject hobj;
+    hobj.press = [&](const PadFrame& f) { return press_with(it, f, fit_opts); };
+    hobj.normal = [&](const Eigen::Vector3d& p) { return Eigen::Vector3d(quadric_at(it, p).gradient(p).normalized()); };
+    hobj.clearance = [&](const Eigen::Isometry3d& X, double opening) {
+      const CollisionResult r = obj->scene->check(G, X, opening, none, creq);
+      double cl = r.clearance_m;
+      if (S.support_plane) cl = std::min(cl, plane_clearance(G, X, opening, plane_p, plane_n));
+      return cl;
     };
-    std::optional<Exclusion> ex;
-    const std::string tkey = twin_key(c, w.level);
-    auto twin = twins.find(tkey);
-    if (twin != twins.end()) {
-      const PlanCandidate& t = twin->second.first;
-      Eigen::Isometry3d flip = Eigen::Isometry3d::Identity();
-      flip.linear() = Eigen::Vector3d(-1, -1, 1).asDiagonal();
-      pc.X_OG = t.X_OG * flip;
-      pc.contact_width = t.contact_width;
-      pc.opening = t.opening;
-      pc.clearance = t.clearance;
-      pc.handfit_converged = t.handfit_converged;
-      pc.handfit_residual = t.handfit_residual;
-      pc.handfit_iterations = t.handfit_iterations;
-      pc.pads = {t.pads[1], t.pads[0]};
-      pc.contact_condition = t.contact_condition;
-      pc.stability_index = t.stability_index;
-      pc.mu_sum_e_n = t.mu_sum_e_n;
-      pc.score = t.score;
-      pc.twin_of = t.id;
-      ex = twin->second.second;
-      if (ex) ex->reason += " (as its finger-swapped twin #" + std::to_string(t.id) + ")";
-    } else {
-      ex = fit_and_evaluate();
-      twins.emplace(tkey, std::make_pair(pc, ex));
-    }
-    if (ex) {
-      exclude(ex->status, ex->reason);
-      continue;
+
+    // Hand fit.
+    auto t0 = Clock::now();
+    const HandFitResult hf = fit_hand(pc.X_OG, pc.opening, pad, hobj, hopt);
+    pc.handfit_ms = since(t0);
+    it.ms_handfit += pc.handfit_ms;
+    pc.handfit_converged = hf.converged;
+    pc.handfit_residual = hf.residual;
+    pc.handfit_iterations = hf.iterations;
+    pc.X_OG = hf.X_OG;
+    pc.contact_width = hf.contact_width;
+    pc.opening = std::min(hf.contact_width + 2 * S.approach_margin, G.stroke.max_opening_m);
+    pc.clearance = hf.clearance;
+    if (!hf.converged) {
+      const bool nocontact = hf.reason.find("no contact") != std::string::npos ||
+                             hf.reason.find("lost contact") != std::string::npos;
+      return Exclusion{nocontact ? CandidateStatus::kNoContact
+                                 : hf.reason.find("stroke") != std::string::npos ? CandidateStatus::kStroke
+                                                                                  : CandidateStatus::kHandFit,
+                       "hand fit: " + hf.reason};
     }
 
-    // Final collision check at the fitted pose and the contact width (pads pressing the target).
+    // Contact and stability at the fitted pose.
     t0 = Clock::now();
+    ContactOptions co = fit_opts;
+    co.grid = S.contact_grid;
+    std::vector<SoftContact> soft;
+    bool contact_ok = true;
+    int regions = 0;
+    for (int i = 0; i < 2; ++i) {
+      const PadFrame f = pad_frame(pc.X_OG, pc.opening, i);
+      PadContact pcon = S.stress_method == StressMethod::kNumericMesh ? contact_from_mesh(mesh, f, pad, co)
+                                                                      : press_with(it, f, co);
+      if (pcon.status != ContactStatus::kOk) {
+        contact_ok = false;
+        break;
+      }
+      PadResult& pr = pc.pads[i];
+      pr.area = pcon.area;
+      pr.force = pcon.force;
+      pr.e_n = pcon.e_n;
+      pr.point = pcon.centroid_O;
+      pr.normal = f.n;
+      pr.regions = pcon.regions;
+      pr.region_areas = pcon.region_areas;
+      regions = std::max(regions, pcon.regions);
+      {
+        const Quadric& qs = quadric_at(it, pcon.centroid_O);
+        // At the surface: the pressure centroid (a mean of surface points, inside a convex
+        // surface) moved onto the quadric by a few Newton steps along the gradient.
+        Eigen::Vector3d ps = pcon.centroid_O;
+        for (int step = 0; step < 4; ++step) {
+          const Eigen::Vector3d g = qs.gradient(ps);
+          const double gg = g.squaredNorm();
+          if (!(gg > 0)) break;
+          ps -= qs.value(ps) / gg * g;
+        }
+        pr.kappa_u = normal_curvature(qs, ps, f.u, f.n);
+        pr.kappa_v = normal_curvature(qs, ps, f.v, f.n);
+      }
+      if (S.stress_method == StressMethod::kClosedForm && !it.two) {
+        // The local quadratic model (Table II) at the contact, with the closed forms.
+        const LocalModel lm = local_model(pr.kappa_u, pr.kappa_v, pad, co);
+        if (lm.model != StressModel::kOther) pr.e_n = local_model_en(lm);
+      }
+      pr.max_torque = S.friction_mu * S.grip_force * pr.e_n;
+      pr.contact = std::move(pcon);
+      soft.push_back({pr.point, pr.normal, pr.e_n});
+    }
+    if (!contact_ok) {
+      it.ms_contact += since(t0);
+      return Exclusion{CandidateStatus::kNoContact, "a pad makes no contact at the fitted pose"};
+    }
+    if (pc.stress_model == StressModel::kHyperbolicParaboloid) pc.contact_condition = regions >= 2 ? 2 : 1;
+    pc.contact_us = 1e3 * since(t0);
+    const auto t_index = Clock::now();
+    const StabilityResult st = stability_index(soft, obj->com, obj->rho, S.friction_mu);
+    pc.index_us = 1e3 * since(t_index);
+    it.ms_contact += since(t0);
+    pc.stability_index = st.q;
+    pc.mu_sum_e_n = st.mu_sum_e_n;
+    pc.score = st.q;
+    if (!st.force_closure) {
+      return Exclusion{CandidateStatus::kUnstable, "no force closure (mu = " + num(S.friction_mu) + ")"};
+    }
+    return std::nullopt;
+  };
+
+  // ---- the checks after the hand fit (every candidate whose fit, or its twin's, holds) ----
+  const auto postcheck = [&](Item& it) {
+    PlanCandidate& pc = it.pc;
+    const auto exclude = [&it](CandidateStatus s, std::string why) { it.ex = Exclusion{s, std::move(why)}; };
+    // Final collision check at the fitted pose and the contact width (pads pressing the target).
+    auto t0 = Clock::now();
     {
       // Pressed: the pads pad_depth past first touch (into the target by design, into nothing
       // else by more than that); then the way in at the approach opening.
       const double pressed = std::max(G.stroke.min_opening_m, pc.contact_width - 2 * S.pad_depth);
-      CollisionResult cr = gripper_hits(pc.X_OG, pressed, S.pad_depth + 1e-4, false);
-      if (!cr.collides) cr = gripper_hits(pc.X_OG, pc.opening, 0.0, true);
+      CollisionResult cr = gripper_hits(pc.X_OG, pressed, S.pad_depth + 1e-4, false, *it.target);
+      if (!cr.collides) cr = gripper_hits(pc.X_OG, pc.opening, 0.0, true, *it.target);
       double cl = S.support_plane ? std::min(plane_clearance(G, pc.X_OG, pressed, plane_p, plane_n),
                                              plane_clearance(G, pc.X_OG, pc.opening, plane_p, plane_n))
                                   : INFINITY;
-      ms_collision += since(t0);
+      it.ms_collision += since(t0);
       if (cr.collides || cl < 0) {
         pc.collision_flags |= cr.flags | (cl < 0 ? 2 : 0);
         exclude(CandidateStatus::kCollision,
                 "after the hand fit: " + (cr.collides ? "the " + cr.part + " hits the object" +
                                                             ((cr.flags & 4) && !(cr.flags & 1) ? " on the approach path" : "")
                                                       : std::string("the gripper touches the support plane")));
-        continue;
+        return;
       }
     }
 
@@ -694,13 +806,13 @@ PlanResult Planner::plan(const PlanRequest& request) {
         }
       }
       pc.mesh_gap_error = worst;
-      ms_contact += since(t0);
+      it.ms_contact += since(t0);
       if (worst > S.pad_depth) {
         exclude(CandidateStatus::kOther,
                 std::isfinite(worst) ? "under pad " + std::to_string(worst_pad) + " the mesh is " + num(worst * 1e3, 3) +
                                            " mm from the fitted surface's first touch (more than the pad depth)"
                                      : "pad " + std::to_string(worst_pad) + " does not touch the mesh");
-        continue;
+        return;
       }
     }
 
@@ -729,15 +841,15 @@ PlanResult Planner::plan(const PlanRequest& request) {
       };
       note_clearance(ir);
       if (!ir.ok) {
-        ms_reach += since(t0);
+        it.ms_reach += since(t0);
         exclude(CandidateStatus::kUnreachable, "PA10 at the grasp pose: " + ir.reason);
-        continue;
+        return;
       }
       IkRequest pre = ik;
       pre.X_WT = ik.X_WT * Eigen::Translation3d(0, 0, -G.approach.distance_m);
       pre.preferred = ir.q;
       const IkResult pr = solve_ik(S.arm, pre);
-      ms_reach += since(t0);
+      it.ms_reach += since(t0);
       pc.pregrasp_joints = pr.q;
       note_clearance(pr);
       if (!pr.ok) {
@@ -745,14 +857,115 @@ PlanResult Planner::plan(const PlanRequest& request) {
         exclude(CandidateStatus::kUnreachable, "PA10 at the pre-grasp pose (" +
                                                    num(G.approach.distance_m * 1e3, 3) +
                                                    " mm back along the approach): " + pr.reason);
-        continue;
+        return;
       }
     }
-    pc.status = CandidateStatus::kValid;
-    res.valid++;
-    res.valid_by_type[static_cast<int>(c.surface)]++;
+  };
+
+  // Runs body(i, items[i]) for the listed items on the threads; an exception is kept with its
+  // item, and later phases skip the items after the first one that raised.
+  std::size_t first_error = n;
+  const auto run_phase = [&](const std::vector<std::size_t>& todo, const auto& body) {
+    parallel_for(threads, todo.size(), [&](std::size_t k) {
+      Item& it = items[todo[k]];
+      try {
+        body(todo[k], it);
+      } catch (...) {
+        it.error = std::current_exception();
+      }
+    });
+    for (std::size_t i : todo)
+      if (items[i].error) first_error = std::min(first_error, i);
+  };
+
+  std::vector<std::size_t> todo(n);
+  for (std::size_t i = 0; i < n; ++i) todo[i] = i;
+  run_phase(todo, precheck);
+
+  // ---- phase 2: the primary of each twin key ----
+  // A candidate and its finger-swapped twin (the same grasp with the closing direction reversed,
+  // i.e. turned by pi about the approach axis) give the same fit and contacts with the pads
+  // exchanged: computed once (by the first in generation order), mirrored for the twin.
+  std::vector<std::size_t> primaries, twins;
+  {
+    std::map<std::string, std::size_t> primary_of;
+    for (std::size_t i = 0; i < first_error; ++i) {
+      Item& it = items[i];
+      if (!it.fit) continue;
+      const auto [at, inserted] = primary_of.emplace(it.tkey, i);
+      it.primary = at->second;
+      if (inserted) {
+        primaries.push_back(i);
+      } else {
+        items[at->second].has_twins = true;
+        twins.push_back(i);
+      }
+    }
+  }
+
+  // ---- phase 3: the primaries ----
+  run_phase(primaries, [&](std::size_t, Item& it) {
+    it.fit_ex = fit_and_evaluate(it);
+    if (it.has_twins) it.fitted = it.pc;  // as fitted, before the final checks
+    if (it.fit_ex)
+      it.ex = it.fit_ex;
+    else
+      postcheck(it);
+  });
+
+  // ---- phase 4: the twins ----
+  twins.erase(std::remove_if(twins.begin(), twins.end(), [&](std::size_t i) { return i >= first_error; }),
+              twins.end());
+  run_phase(twins, [&](std::size_t, Item& it) {
+    const Item& p = items[it.primary];
+    const PlanCandidate& t = p.fitted;
+    PlanCandidate& pc = it.pc;
+    Eigen::Isometry3d flip = Eigen::Isometry3d::Identity();
+    flip.linear() = Eigen::Vector3d(-1, -1, 1).asDiagonal();
+    pc.X_OG = t.X_OG * flip;
+    pc.contact_width = t.contact_width;
+    pc.opening = t.opening;
+    pc.clearance = t.clearance;
+    pc.handfit_converged = t.handfit_converged;
+    pc.handfit_residual = t.handfit_residual;
+    pc.handfit_iterations = t.handfit_iterations;
+    pc.pads = {t.pads[1], t.pads[0]};
+    pc.contact_condition = t.contact_condition;
+    pc.stability_index = t.stability_index;
+    pc.mu_sum_e_n = t.mu_sum_e_n;
+    pc.score = t.score;
+    pc.twin_of = t.id;
+    it.ex = p.fit_ex;
+    if (it.ex)
+      it.ex->reason += " (as its finger-swapped twin #" + std::to_string(t.id) + ")";
+    else
+      postcheck(it);
+  });
+  if (first_error < n) std::rethrow_exception(items[first_error].error);
+
+  // ---- phase 5: the candidates in generation order ----
+  double ms_collision = 0, ms_contact = 0, ms_handfit = 0, ms_reach = 0;
+  res.candidates.reserve(n);
+  for (Item& it : items) {
+    PlanCandidate& pc = it.pc;
+    res.generated++;
+    res.generated_by_type[static_cast<int>(pc.surface)]++;
+    if (it.ex) {
+      pc.status = it.ex->status;
+      pc.reason = std::move(it.ex->reason);
+      res.excluded_by_status[static_cast<int>(pc.status)]++;
+    } else {
+      pc.status = CandidateStatus::kValid;
+      res.valid++;
+      res.valid_by_type[static_cast<int>(pc.surface)]++;
+    }
+    ms_collision += it.ms_collision;
+    ms_contact += it.ms_contact;
+    ms_handfit += it.ms_handfit;
+    ms_reach += it.ms_reach;
     res.candidates.push_back(std::move(pc));
   }
+  // Summed over the candidates (with several threads: thread time, more than the wall time).
   res.stage_names.insert(res.stage_names.end(), {"collision", "handfit", "contact", "reach"});
   res.stage_ms.insert(res.stage_ms.end(), {ms_collision, ms_handfit, ms_contact, ms_reach});
   t_stage = Clock::now();

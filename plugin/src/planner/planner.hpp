@@ -4,7 +4,9 @@
 // fit, contact and stability, reach (PA10 IK at the grasp and the pre-grasp pose; with the
 // support plane on, the arm's link capsules must clear it at both); then ranks the
 // candidates. Every candidate is returned with its status and the numbers that explain its
-// rank or its exclusion; nothing is dropped silently. Deterministic for a given input and seed.
+// rank or its exclusion; nothing is dropped silently. Deterministic for a given input and seed,
+// whatever PlannerSettings::threads is: the candidates are evaluated on several threads, with
+// the same candidates, numbers, statuses, reasons and ranks as one after the other.
 //
 // Ranking: valid candidates by stability index (descending); ties (within 1e-9 m) by clearance
 // (descending), then by IK joint-limit margin (descending), then by generation order.
@@ -67,6 +69,10 @@ struct PlannerSettings {
   Eigen::Isometry3d X_WO = pa10_default().default_placement.X_WO;
   double support_plane_height = pa10_default().default_placement.table_top_z;  // z in W, m
   bool check_reach = true;
+  /// Threads the candidates are evaluated on (checks, hand fit, contact, reach): 0 = one per
+  /// core (std::thread::hardware_concurrency(), at most 8), 1 = serial in the calling thread.
+  /// The plan is the same for any value (only the timing fields differ).
+  int threads = 0;
 
   /// Throws PlanError naming the first bad field.
   void validate() const;
@@ -159,6 +165,8 @@ struct PlanResult {
   std::string mesh_hash;
   bool cached = false;             // the clustering came from the cache
   std::vector<std::string> stage_names;
+  /// Per stage, ms: wall time, but for the per-candidate stages (collision, handfit, contact,
+  /// reach) the sum over the candidates (with several threads more than their wall time).
   std::vector<double> stage_ms;
   double total_ms = 0.0;
   std::vector<double> error_levels;
@@ -172,6 +180,10 @@ struct PlanResult {
   const PlanCandidate* best(GraspSurface s) const;         // best valid of a type, or null
 };
 
+/// The threads a plan runs its candidates on for a PlannerSettings::threads value (0: one per
+/// core, at most 8; else the value).
+int planner_threads(int setting);
+
 /// Content hash of a mesh (vertices and triangles), hex.
 std::string mesh_hash(const Mesh& mesh);
 /// Centre of mass of a closed mesh as a solid of uniform density (divergence theorem); for an
@@ -179,7 +191,8 @@ std::string mesh_hash(const Mesh& mesh);
 Eigen::Vector3d center_of_mass(const Mesh& mesh, bool* solid = nullptr);
 
 /// Plans grasps; keeps the clustering (merge tree and collision scene) per mesh hash.
-/// Thread-compatible: one plan at a time per Planner.
+/// Thread-compatible: one plan at a time per Planner (a plan starts its own worker threads,
+/// PlannerSettings::threads, and joins them before it returns).
 class Planner {
  public:
   Planner();

@@ -3,7 +3,8 @@
 // support plane excludes approaches from below and a finger that would hit the neighbouring
 // surface is excluded (Fig. 3); bad requests throw with their messages; an object with no
 // usable surface gives an empty plan with its reason; on the bundled tokkuri no valid candidate
-// puts an arm link into the table (the floor check).
+// puts an arm link into the table (the floor check); on several threads the plan is exactly the
+// serial one.
 #include "planner/planner.hpp"
 
 #include "testing/shapes.hpp"
@@ -12,7 +13,9 @@
 
 #include <algorithm>
 #include <cmath>
+#include <cstdio>
 #include <regex>
+#include <sstream>
 #include <string>
 #include <vector>
 
@@ -257,6 +260,141 @@ TEST(Planner, BadRequestsThrowWithTheirMessages) {
   r = req;
   r.mesh = nullptr;
   expect_plan_error(r, "no mesh");
+  r = req;
+  r.settings.threads = -1;
+  expect_plan_error(r, "threads must be in 0..64 (0 = one per core, at most 8), got -1");
+  r = req;
+  r.settings.threads = 65;
+  expect_plan_error(r, "threads must be in 0..64");
+}
+
+// Every field of a plan but the timing ones (handfit_ms, contact_us, index_us, stage_ms,
+// total_ms; of the per-candidate times only whether the hand fit ran) and `cached`, one line
+// per candidate, doubles as hex floats (exact; NaN equals NaN).
+std::string plan_fingerprint(const PlanResult& r) {
+  std::ostringstream s;
+  const auto d = [&s](double v) {
+    char b[40];
+    std::snprintf(b, sizeof b, "%a ", v);
+    s << b;
+  };
+  const auto m = [&d](const auto& v) {
+    for (Eigen::Index i = 0; i < v.size(); ++i) d(v.data()[i]);
+  };
+  const auto dv = [&](const std::vector<double>& v) {
+    s << "[";
+    for (double x : v) d(x);
+    s << "] ";
+  };
+  const auto iv = [&](const std::vector<int>& v) {
+    s << "[";
+    for (int x : v) s << x << ' ';
+    s << "] ";
+  };
+  s << static_cast<int>(r.status) << " '" << r.message << "' " << r.mesh_hash << ' ';
+  for (const std::string& n : r.stage_names) s << n << ' ';
+  dv(r.error_levels);
+  iv(r.clusters_per_level);
+  m(r.com);
+  d(r.rho);
+  s << r.generated << ' ' << r.valid << ' ';
+  for (int v : r.generated_by_type) s << v << ' ';
+  for (int v : r.valid_by_type) s << v << ' ';
+  for (int v : r.excluded_by_status) s << v << ' ';
+  s << r.candidates.size() << '\n';
+  for (const PlanCandidate& c : r.candidates) {
+    s << "#" << c.id << " rank " << c.rank << ' ' << static_cast<int>(c.surface) << ' ' << c.pattern << ' ';
+    iv(c.clusters);
+    iv(c.nodes);
+    d(c.level);
+    m(c.X_OG.matrix());
+    m(c.X_OG_initial.matrix());
+    d(c.nominal_width);
+    d(c.opening);
+    d(c.contact_width);
+    s << static_cast<int>(c.stress_model) << ' ' << c.contact_condition << ' ';
+    for (const PadResult& p : c.pads) {
+      d(p.area), d(p.force), d(p.e_n), d(p.max_torque);
+      m(p.point);
+      m(p.normal);
+      s << p.regions << ' ';
+      dv(p.region_areas);
+      d(p.kappa_u), d(p.kappa_v);
+      const PadContact& k = p.contact;
+      s << static_cast<int>(k.status) << ' ';
+      d(k.area), d(k.force), d(k.e_n), d(k.gap_min);
+      m(k.centroid_P);
+      m(k.centroid_O);
+      m(k.normal_O);
+      s << k.regions << ' ';
+      dv(k.region_areas);
+      s << k.misses << ' ' << k.grid.nx << ' ' << k.grid.ny << ' ';
+      d(k.grid.width), d(k.grid.length);
+      dv(k.grid.pressure);
+    }
+    d(c.stability_index), d(c.mu_sum_e_n), d(c.score), d(c.clearance), d(c.mesh_gap_error);
+    s << c.collision_flags << ' ' << c.reachable << ' ' << c.reach_checked << ' ';
+    m(c.ik_joints);
+    d(c.ik_limit_margin);
+    m(c.pregrasp_joints);
+    d(c.arm_clearance);
+    s << c.arm_clearance_link << ' ' << c.handfit_converged << ' ';
+    d(c.handfit_residual);
+    s << c.handfit_iterations << ' ' << (c.handfit_ms > 0) << ' ' << c.twin_of << ' '
+      << static_cast<int>(c.status) << " '" << c.reason << "'\n";
+  }
+  return s.str();
+}
+
+void expect_same_plan(const std::string& serial, const std::string& other, const std::string& what) {
+  if (serial == other) return;
+  std::istringstream a(serial), b(other);
+  std::string la, lb;
+  for (int line = 1;; ++line) {
+    const bool more_a = static_cast<bool>(std::getline(a, la)), more_b = static_cast<bool>(std::getline(b, lb));
+    if (!more_a && !more_b) break;
+    if (!more_a) la = "(end)";
+    if (!more_b) lb = "(end)";
+    if (la != lb) {
+      ADD_FAILURE() << what << ": differs from the serial plan at line " << line << "\n serial: " << la
+                    << "\n  other: " << lb;
+      return;
+    }
+  }
+}
+
+// The candidates evaluated on 2 and 3 threads give exactly the serial plan: the same candidates
+// in the same order with the same numbers, statuses, reasons and ranks. PET bottle 2 (two-surface
+// constrictions, hyperboloids, many finger-swapped twins) and the salt shaker, stood on the
+// table as quadgrasp_plan does, default settings.
+TEST(Planner, ThreadsGiveTheSerialPlanExactly) {
+  for (const char* name : {"pet_bottle_2", "salt_shaker"}) {
+    const Mesh loaded = load_mesh(std::string(QG_SOURCE_DIR) + "/models/objects/" + name + ".ply");
+    std::vector<Eigen::Vector3d> v = loaded.vertices;
+    double zmin = INFINITY;
+    for (const auto& p : v) zmin = std::min(zmin, p.z());
+    for (auto& p : v) p.z() -= zmin;
+    const Mesh mesh = build_mesh(std::move(v), loaded.triangles, name);
+    Planner planner;
+    PlanRequest req;
+    req.mesh = &mesh;
+    req.settings.threads = 1;
+    const PlanResult serial = planner.plan(req);
+    ASSERT_EQ(serial.status, PlanStatus::kOk) << name << ": " << serial.message;
+    int twins = 0;
+    for (const PlanCandidate& c : serial.candidates) twins += c.twin_of != 0;
+    EXPECT_GT(twins, 0) << name;
+    EXPECT_GT(serial.generated_by_type[static_cast<int>(GraspSurface::kConstriction)], 0) << name;
+    EXPECT_GT(serial.valid, 0) << name;
+    const std::string want = plan_fingerprint(serial);
+    for (int threads : {2, 3, 0}) {
+      req.settings.threads = threads;
+      req.no_cache = threads == 2;  // cold (the clustering again) and cached
+      const PlanResult r = planner.plan(req);
+      EXPECT_EQ(r.cached, threads != 2);
+      expect_same_plan(want, plan_fingerprint(r), std::string(name) + " on " + std::to_string(threads) + " threads");
+    }
+  }
 }
 
 // The bundled tokkuri at the default placement, as quadgrasp_plan stands it (lowest point on

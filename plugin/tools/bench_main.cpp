@@ -1,7 +1,8 @@
 // quadgrasp_bench: the benchmark table of DESIGN.md section 7 (this issue: clustering).
 // Prints one table and, with --json PATH, writes the figures as one JSON object (scripts/bench
 // merges them into an existing file so later stages can add theirs). Medians of 5 runs, one
-// thread.
+// thread (the planner's whole plans: its default threads, and serial, threads = 1, as the
+// baseline of the same run; bench_plan.cpp).
 //   cluster_s.{1000,10000,100000}   worst over the bench meshes, seconds (build of the merge tree
 //                                    plus the cut at 10 mm)
 //   cluster_s_by_mesh.<mesh>.<n>    per mesh

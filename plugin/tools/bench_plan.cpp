@@ -1,6 +1,8 @@
 // Planner benchmarks (issue 3): stability evaluation per candidate (closed form, numeric on the
 // fitted quadric, numeric on the mesh; the stability index), hand fit per candidate, and the
-// whole plan of the bundled ~10k-triangle objects, cold (clustering recomputed) and cached.
+// whole plan of the bundled ~10k-triangle objects, cold (clustering recomputed) and cached, on
+// the default threads (plan_s, plan_cached_ms) and serial (threads = 1: plan_serial_s,
+// plan_serial_cached_ms, measured interleaved with them; plan_serial_ratio = serial / default).
 #include "bench_plan.hpp"
 
 #include "contact/contact.hpp"
@@ -42,25 +44,36 @@ Json bench_planner(const std::string& models_dir, int runs, bool quick) {
   if (quick) names = {"pet_bottle_2", "tokkuri"};
   Json out = Json::object();
   Json plan_by = Json::object(), plan_cached_by = Json::object(), tris = Json::object();
-  std::vector<double> cold_all, cached_all;
+  Json serial_by = Json::object(), serial_cached_by = Json::object(), ratio_by = Json::object();
+  std::vector<double> cold_all, cached_all, serial_all, serial_cached_all, ratio_all;
+  const int threads = planner_threads(PlannerSettings{}.threads);
   std::vector<double> closed_us, ref_us, local_us, quad_us, mesh_us, index_us, handfit_ms;
-  std::printf("\nplanner (bundled objects, default settings; medians of %d)\n", runs);
-  std::printf("%-15s %9s %10s %11s %7s %7s %12s %10s\n", "object", "triangles", "plan_s", "cached_ms",
-              "cands", "valid", "handfit_ms", "contact_us");
+  std::printf("\nplanner (bundled objects, default settings: %d threads; medians of %d; baseline in the same run:\n"
+              "serial = threads 1, the runs interleaved; x = serial_s / plan_s)\n", threads, runs);
+  std::printf("%-15s %9s %10s %11s %7s %7s %12s %10s %9s %6s %11s\n", "object", "triangles", "plan_s", "cached_ms",
+              "cands", "valid", "handfit_ms", "contact_us", "serial_s", "x", "ser_cach_ms");
   for (const std::string& name : names) {
     const Mesh mesh = load_mesh(models_dir + "/objects/" + name + ".ply");
     Planner planner;
     PlanRequest req;
     req.mesh = &mesh;
     req.no_cache = true;
+    PlanRequest serial = req;  // the baseline: the candidates one after the other
+    serial.settings.threads = 1;
     PlanResult r = planner.plan(req);  // warm-up
-    std::vector<double> cold, cached;
-    for (int i = 0; i < runs; ++i) {
-      req.no_cache = true;
-      cold.push_back(planner.plan(req).total_ms / 1e3);
-    }
-    req.no_cache = false;
-    for (int i = 0; i < runs; ++i) cached.push_back(planner.plan(req).total_ms);
+    std::vector<double> cold, cached, cold1, cached1;
+    // Default and serial interleaved, taking turns at going first, so that both meet the same
+    // machine.
+    const auto both = [&](bool no_cache, std::vector<double>& def, std::vector<double>& ser, double scale) {
+      req.no_cache = serial.no_cache = no_cache;
+      for (int i = 0; i < runs; ++i) {
+        if (i % 2) ser.push_back(planner.plan(serial).total_ms * scale);
+        def.push_back(planner.plan(req).total_ms * scale);
+        if (!(i % 2)) ser.push_back(planner.plan(serial).total_ms * scale);
+      }
+    };
+    both(true, cold, cold1, 1e-3);
+    both(false, cached, cached1, 1.0);
     std::vector<double> hf, cu;
     for (const PlanCandidate& c : r.candidates) {
       if (c.handfit_ms > 0) { hf.push_back(c.handfit_ms); handfit_ms.push_back(c.handfit_ms); }
@@ -107,14 +120,20 @@ Json bench_planner(const std::string& models_dir, int runs, bool quick) {
       index_us.push_back(time_us([&] { sink = sink + stability_index(sc, r.com, r.rho, 0.5).q; }, reps));
     }
     for (double v : cu) quad_us.push_back(v);
-    const double mc = median(cold), mk = median(cached);
+    const double mc = median(cold), mk = median(cached), ms = median(cold1), msk = median(cached1);
     cold_all.push_back(mc);
     cached_all.push_back(mk);
+    serial_all.push_back(ms);
+    serial_cached_all.push_back(msk);
+    ratio_all.push_back(ms / mc);
     plan_by.set(name, mc);
     plan_cached_by.set(name, mk);
+    serial_by.set(name, ms);
+    serial_cached_by.set(name, msk);
+    ratio_by.set(name, ms / mc);
     tris.set(name, static_cast<long>(mesh.num_faces()));
-    std::printf("%-15s %9zu %10.3f %11.1f %7d %7d %12.2f %10.1f\n", name.c_str(), mesh.num_faces(), mc, mk,
-                r.generated, r.valid, median(hf), median(cu));
+    std::printf("%-15s %9zu %10.3f %11.1f %7d %7d %12.2f %10.1f %9.3f %6.2f %11.1f\n", name.c_str(),
+                mesh.num_faces(), mc, mk, r.generated, r.valid, median(hf), median(cu), ms, ms / mc, msk);
   }
   Json st = Json::object();
   st.set("closed_form", median(closed_us));
@@ -137,6 +156,17 @@ Json bench_planner(const std::string& models_dir, int runs, bool quick) {
                                       {"worst", *std::max_element(cold_all.begin(), cold_all.end())},
                                       {"by_object", plan_by}}));
   out.set("plan_cached_ms", Json(Json::Object{{"median", median(cached_all)}, {"by_object", plan_cached_by}}));
+  std::printf("serial (threads=1) baseline, same run: plan_s %.3f, worst %.3f; cached %.1f ms; the default "
+              "(%d threads) %.2fx faster (median over objects of serial_s / plan_s)\n",
+              median(serial_all), *std::max_element(serial_all.begin(), serial_all.end()),
+              median(serial_cached_all), threads, median(ratio_all));
+  out.set("plan_serial_s", Json(Json::Object{{"median", median(serial_all)},
+                                             {"worst", *std::max_element(serial_all.begin(), serial_all.end())},
+                                             {"by_object", serial_by}}));
+  out.set("plan_serial_cached_ms", Json(Json::Object{{"median", median(serial_cached_all)},
+                                                     {"by_object", serial_cached_by}}));
+  out.set("plan_serial_ratio", Json(Json::Object{{"median", median(ratio_all)}, {"by_object", ratio_by}}));
+  out.set("plan_threads", threads);
   out.set("plan_triangles", tris);
   out.set("plan_runs", runs);
   return out;

@@ -111,6 +111,20 @@ Json candidate_json(const PlanCandidate& c) {
   j.set("clearance_m", std::isfinite(c.clearance) ? Json(c.clearance) : Json(nullptr));
   j.set("collision_flags", c.collision_flags);
   j.set("reachable", c.reachable);
+  if (c.reach_checked) {
+    // The PA10's joints at the grasp and the pre-grasp pose (null unless both were solved), and
+    // its links' clearance of the table (null when the table is off or no solution got that far).
+    auto joints = [](const JointVector& q) {
+      Json a = Json::array();
+      for (int i = 0; i < q.size(); ++i) a.push(q(i));
+      return a;
+    };
+    j.set("ik_joints_rad", c.reachable ? joints(c.ik_joints) : Json(nullptr));
+    j.set("pregrasp_joints_rad", c.reachable ? joints(c.pregrasp_joints) : Json(nullptr));
+    j.set("ik_limit_margin_rad", c.ik_limit_margin);
+    j.set("arm_clearance_m", std::isfinite(c.arm_clearance) ? Json(c.arm_clearance) : Json(nullptr));
+    j.set("arm_clearance_link", std::isfinite(c.arm_clearance) ? Json(c.arm_clearance_link) : Json(nullptr));
+  }
   j.set("handfit_converged", c.handfit_converged);
   j.set("handfit_residual_m", c.handfit_residual);
   j.set("handfit_iterations", c.handfit_iterations);

@@ -94,6 +94,13 @@ def test_every_candidate_accounted_for(plans):
             if c["status"] == "valid":
                 assert c["reason"] == ""
                 assert c["stability_index_m"] > 0 and c["handfit_converged"] and c["reachable"]
+                # The arm's solution at the grasp and pre-grasp poses, clear of the table.
+                assert len(c["ik_joints_rad"]) == 7 and len(c["pregrasp_joints_rad"]) == 7
+                assert c["ik_joints_rad"] != c["pregrasp_joints_rad"]
+                assert c["arm_clearance_m"] >= 0 and 1 <= c["arm_clearance_link"] <= 7
+                assert c["ik_limit_margin_rad"] >= 0
+            elif c["status"] == "unreachable" and "into the table" in c["reason"]:
+                assert c["arm_clearance_m"] < 0 and c["ik_joints_rad"] is None, (name, c["reason"])
                 for p in c["pads"]:
                     assert p["area_m2"] > 0 and p["e_n_m"] > 0 and p["force_n"] > 0
                 assert c["mu_sum_e_n_m"] == pytest.approx(0.5 * sum(p["e_n_m"] for p in c["pads"]), rel=1e-8)

@@ -12,12 +12,19 @@
 // triangulation (4-neighbours, and diagonal corners when the cell centre is positive): exactly
 // the components of the interpolated contact.
 //
-// Speed: the work per call is one ray-quadric intersection per node (a row at a time, without
-// branches) and a few dozen flops per cell; nothing is allocated per node or cell (scratch
-// buffers are reused per thread); the regions' union-find runs over runs of contact nodes, not
-// over nodes; a passing input check builds no string (the planner's hand fit makes tens of
-// thousands of small calls). Each value is computed with the same operations in the same order
-// as the plain node-by-node formulation, so the results are bit for bit those of it (only the
+// Speed: the work per call is one ray-quadric intersection per node and a few dozen flops per
+// cell, in loops over all the nodes that the compiler vectorises (two nodes at a time with
+// SSE2: every value computed, then selected, without branches); the reductions (first touch,
+// the roots' range) use SSE2 directly. A patch's bounds are tested as linear forms along the
+// rays with a margin far above their rounding error, and left to patch_contains only within
+// it; a pad well inside its patch tests nothing per node. The cells in contact are taken a
+// stretch at a time (closed form, vectorised) and those on the contact's boundary by their
+// sign pattern (a template per pattern: straight-line code). Nothing is allocated per node or
+// cell (scratch buffers are reused per thread and never shrink); the regions' union-find runs
+// over runs of contact nodes, not over nodes; a passing input check builds no string (the
+// planner's hand fit makes tens of thousands of small calls). Each value is computed with the
+// same operations in the same order as the plain node-by-node formulation (test/
+// pad_contact_reference_test.cpp), so the results are bit for bit those of it (only the
 // region areas are summed in another order).
 #include "contact/contact.hpp"
 #include "contact/validate.hpp"
@@ -25,9 +32,14 @@
 #include <Eigen/Geometry>
 
 #include <algorithm>
+#include <array>
 #include <cmath>
 #include <limits>
 #include <numeric>
+#include <utility>
+#if defined(__SSE2__)
+#include <emmintrin.h>
+#endif
 
 namespace quadgrasp {
 
@@ -37,6 +49,121 @@ using contact_detail::require_unit;
 namespace {
 
 constexpr double kNaN = std::numeric_limits<double>::quiet_NaN();
+constexpr double kInf = std::numeric_limits<double>::infinity();
+
+// Reductions over all the nodes, with SSE2 four values at a time in two pairs of lanes (a
+// minimum or a maximum is exact in any order; GCC vectorises no such reduction itself without
+// -ffinite-math-only; two pairs, as one would wait on its own latency at every step).
+#if defined(__SSE2__)
+inline __m128d select(__m128d mask, __m128d a, __m128d b) {  // mask ? a : b, per lane
+  return _mm_or_pd(_mm_and_pd(mask, a), _mm_andnot_pd(mask, b));
+}
+inline double lane_min(__m128d a, __m128d b) {
+  const __m128d m = _mm_min_pd(a, b);
+  return std::min(_mm_cvtsd_f64(m), _mm_cvtsd_f64(_mm_unpackhi_pd(m, m)));
+}
+inline double lane_max(__m128d a, __m128d b) {
+  const __m128d m = _mm_max_pd(a, b);
+  return std::max(_mm_cvtsd_f64(m), _mm_cvtsd_f64(_mm_unpackhi_pd(m, m)));
+}
+#endif
+
+// The least and the largest of the v[i] >= 0 (NaN and negative values are passed over; lo >
+// hi when there is none).
+void range_ahead(const double* v, int n, double& lo, double& hi) {
+  int i = 0;
+  lo = kInf;
+  hi = -kInf;
+#if defined(__SSE2__)
+  const __m128d zero = _mm_setzero_pd(), inf = _mm_set1_pd(kInf), minf = _mm_set1_pd(-kInf);
+  __m128d lo0 = inf, lo1 = inf, hi0 = minf, hi1 = minf;
+  for (; i + 4 <= n; i += 4) {
+    const __m128d x0 = _mm_loadu_pd(v + i), x1 = _mm_loadu_pd(v + i + 2);
+    const __m128d ahead0 = _mm_cmpge_pd(x0, zero), ahead1 = _mm_cmpge_pd(x1, zero);
+    lo0 = _mm_min_pd(select(ahead0, x0, inf), lo0);
+    lo1 = _mm_min_pd(select(ahead1, x1, inf), lo1);
+    hi0 = _mm_max_pd(select(ahead0, x0, minf), hi0);
+    hi1 = _mm_max_pd(select(ahead1, x1, minf), hi1);
+  }
+  lo = lane_min(lo0, lo1);
+  hi = lane_max(hi0, hi1);
+#endif
+  for (; i < n; ++i)
+    if (v[i] >= 0.0) {
+      lo = std::min(lo, v[i]);
+      hi = std::max(hi, v[i]);
+    }
+}
+
+// The least of the v[i], none of which is NaN.
+double least(const double* v, int n) {
+  int i = 0;
+  double m = kInf;
+#if defined(__SSE2__)
+  __m128d m0 = _mm_set1_pd(kInf), m1 = m0;
+  for (; i + 4 <= n; i += 4) {
+    m0 = _mm_min_pd(_mm_loadu_pd(v + i), m0);
+    m1 = _mm_min_pd(_mm_loadu_pd(v + i + 2), m1);
+  }
+  m = lane_min(m0, m1);
+#endif
+  for (; i < n; ++i) m = std::min(m, v[i]);
+  return m;
+}
+
+// The first of the smallest finite g[i] (-1 if none), and how many g[i] are not finite. With
+// SSE2 each lane keeps the first index of its smallest value (indices 4k, 4k + 1, ...).
+int first_min_finite(const double* g, int n, int& non_finite) {
+  int i = 0, finite = 0, first = -1;
+  double m = kInf;
+#if defined(__SSE2__)
+  const __m128d inf = _mm_set1_pd(kInf), sign = _mm_set1_pd(-0.0), four = _mm_set1_pd(4.0);
+  __m128d m0 = inf, m1 = inf, first0 = _mm_set1_pd(-1.0), first1 = first0;
+  __m128d at0 = _mm_set_pd(1.0, 0.0), at1 = _mm_set_pd(3.0, 2.0);
+  __m128i count = _mm_setzero_si128();  // per lane: finite values seen
+  for (; i + 4 <= n; i += 4) {
+    const __m128d x0 = _mm_loadu_pd(g + i), x1 = _mm_loadu_pd(g + i + 2);
+    const __m128d fin0 = _mm_cmplt_pd(_mm_andnot_pd(sign, x0), inf);  // |x| < inf (NaN: no)
+    const __m128d fin1 = _mm_cmplt_pd(_mm_andnot_pd(sign, x1), inf);
+    const __m128d less0 = _mm_and_pd(fin0, _mm_cmplt_pd(x0, m0));
+    const __m128d less1 = _mm_and_pd(fin1, _mm_cmplt_pd(x1, m1));
+    m0 = select(less0, x0, m0);
+    m1 = select(less1, x1, m1);
+    first0 = select(less0, at0, first0);
+    first1 = select(less1, at1, first1);
+    at0 = _mm_add_pd(at0, four);
+    at1 = _mm_add_pd(at1, four);
+    count = _mm_sub_epi64(count, _mm_castpd_si128(fin0));  // all-ones is -1
+    count = _mm_sub_epi64(count, _mm_castpd_si128(fin1));
+  }
+  alignas(16) double lm[4], lf[4];
+  alignas(16) long long c[2];
+  _mm_store_pd(lm, m0);
+  _mm_store_pd(lm + 2, m1);
+  _mm_store_pd(lf, first0);
+  _mm_store_pd(lf + 2, first1);
+  _mm_store_si128(reinterpret_cast<__m128i*>(c), count);
+  finite = static_cast<int>(c[0] + c[1]);
+  for (int lane = 0; lane < 4; ++lane) {  // the smallest value; of equal ones the first index
+    if (lf[lane] < 0) continue;
+    const int k = static_cast<int>(lf[lane]);
+    if (first < 0 || lm[lane] < m || (lm[lane] == m && k < first)) {
+      m = lm[lane];
+      first = k;
+    }
+  }
+#endif
+  for (; i < n; ++i)
+    if (std::isfinite(g[i])) {
+      ++finite;
+      if (first < 0 || g[i] < m) {
+        m = g[i];
+        first = i;
+      }
+    }
+  non_finite = n - finite;
+  return first;
+}
 
 void validate_frame(const PadFrame& f) {
   require_finite("PadFrame.origin", f.origin);
@@ -92,36 +219,42 @@ struct QuadricOnPad {
   double C(double x, double y) const {
     return c0 + cx * x + cy * y + cxx * x * x + cxy * x * y + cyy * y * y;
   }
-  // The roots along all the rays of grid row j: t0[i], t1[i] for node (i, j), NaN where there
+  // The roots along the rays of nodes (x[q], y[q]), q < count: t0[q], t1[q], NaN where there
   // is none. Stable formulas: q = -(B + sign(B) sqrt(B^2 - 4 A C)) / 2, t0 = q / A, t1 = C / q;
-  // for A = 0 (e.g. a cylinder seen along its axis) the linear root -C / B. The whole row at
-  // once and without branches (every value computed, then selected), so that the nodes'
-  // square roots and divisions overlap rather than each waiting for the previous one and for
-  // a mispredicted branch.
-  // (Local copies of *this and G: the stores to t0, t1 could alias them for all the compiler
-  // knows, and it would reload every coefficient for every node.)
-  void row_roots(const GridGeom& grid, int j, double* t0, double* t1) const {
+  // for A = 0 (e.g. a cylinder seen along its axis) the linear root -C / B. All the nodes at
+  // once and without branches (every value computed, then selected: two nodes at a time), so
+  // that the nodes' square roots and divisions overlap rather than each waiting for the
+  // previous one and for a mispredicted branch.
+  // Ordered: the nearer root in t0 (as "swap t0, t1 if t1 < t0" after it would).
+  // (A local copy of *this: the stores to t0, t1 could alias it for all the compiler knows,
+  // and it would reload every coefficient for every node.)
+  template <bool Ordered = false>
+  void roots(const double* x, const double* y, int count, double* t0, double* t1) const {
     const QuadricOnPad poly = *this;
-    const GridGeom G = grid;
-    const double y = G.y(j);
     if (poly.qa == 0.0) {
-      for (int i = 0; i <= G.n; ++i) {
-        const double x = G.x(i), b = poly.B(x, y);
-        t0[i] = b != 0.0 ? -poly.C(x, y) / b : kNaN;
-        t1[i] = kNaN;
+      for (int q = 0; q < count; ++q) {
+        const double b = poly.B(x[q], y[q]), c = poly.C(x[q], y[q]);
+        t0[q] = b != 0.0 ? -c / b : kNaN;
+        t1[q] = kNaN;
       }
       return;
     }
     const double a = poly.qa;
-    for (int i = 0; i <= G.n; ++i) {
-      const double x = G.x(i), b = poly.B(x, y), c = poly.C(x, y);
+    for (int q = 0; q < count; ++q) {
+      const double b = poly.B(x[q], y[q]), c = poly.C(x[q], y[q]);
       const double disc = b * b - 4.0 * a * c;
       const bool real = disc >= 0.0;
-      const double q = -0.5 * (b + std::copysign(std::sqrt(real ? disc : 0.0), b));
-      // q = 0 (b = c = 0): r0 = 0, the double root; r1 = 0 / 0, NaN (no second root).
-      const double r0 = q / a, r1 = c / q;
-      t0[i] = real ? r0 : kNaN;
-      t1[i] = real ? r1 : kNaN;
+      const double h = -0.5 * (b + std::copysign(std::sqrt(real ? disc : 0.0), b));
+      // h = 0 (b = c = 0): r0 = 0, the double root; r1 = 0 / 0, NaN (no second root).
+      const double r0 = h / a, r1 = c / h;
+      if constexpr (Ordered) {
+        const double lo = r1 < r0 ? r1 : r0, hi = r1 < r0 ? r0 : r1;
+        t0[q] = real ? lo : kNaN;
+        t1[q] = real ? hi : kNaN;
+      } else {
+        t0[q] = real ? r0 : kNaN;
+        t1[q] = real ? r1 : kNaN;
+      }
     }
   }
 };
@@ -138,7 +271,8 @@ struct Acc {
 };
 
 // Exact integrals of a linear s >= 0 over a triangle (x, y relative to the cell centre).
-inline void add_triangle(Acc& a, const double x[3], const double y[3], const double s[3]) {
+[[gnu::always_inline]] inline void add_triangle(Acc& a, const double x[3], const double y[3],
+                                                const double s[3]) {
   const double area =
       0.5 * std::abs((x[1] - x[0]) * (y[2] - y[0]) - (x[2] - x[0]) * (y[1] - y[0]));
   const double S = s[0] + s[1] + s[2];
@@ -149,42 +283,42 @@ inline void add_triangle(Acc& a, const double x[3], const double y[3], const dou
   a.fss += area / 12.0 * (s[0] * s[0] + s[1] * s[1] + s[2] * s[2] + S * S);
 }
 
-// The positive part of a linear signed field over a triangle.
-inline void add_clipped(Acc& a, const double x[3], const double y[3], const double s[3]) {
-  int pos[3], neg[3], np = 0, nn = 0;
-  for (int i = 0; i < 3; ++i) (s[i] > 0.0 ? pos[np++] : neg[nn++]) = i;
-  if (np == 0) return;
-  if (np == 3) {
-    add_triangle(a, x, y, s);
-    return;
-  }
-  auto cut = [&](int i, int j, double& cx, double& cy) {  // zero crossing on edge i-j
+// The positive part of a linear signed field over a triangle, for its sign pattern Pos (bit v:
+// s[v] > 0) known at compile time: each case is straight-line code.
+template <unsigned Pos>
+[[gnu::always_inline]] inline void add_clipped(Acc& a, const double x[3], const double y[3],
+                                               const double s[3]) {
+  constexpr int np = (Pos & 1) + (Pos >> 1 & 1) + (Pos >> 2 & 1);
+  auto cut = [&](int i, int j, double& cx, double& cy) {
     const double t = s[i] / (s[i] - s[j]);
     cx = x[i] + t * (x[j] - x[i]);
     cy = y[i] + t * (y[j] - y[i]);
   };
-  if (np == 1) {
-    const int p = pos[0];
+  if constexpr (np == 3) {
+    add_triangle(a, x, y, s);
+  } else if constexpr (np == 1) {
+    constexpr int p = Pos & 1 ? 0 : Pos & 2 ? 1 : 2;
+    constexpr int m0 = p == 0 ? 1 : 0, m1 = p == 2 ? 1 : 2;
     double tx[3], ty[3], ts[3] = {s[p], 0.0, 0.0};
     tx[0] = x[p];
     ty[0] = y[p];
-    cut(p, neg[0], tx[1], ty[1]);
-    cut(p, neg[1], tx[2], ty[2]);
+    cut(p, m0, tx[1], ty[1]);
+    cut(p, m1, tx[2], ty[2]);
     add_triangle(a, tx, ty, ts);
-    return;
-  }
-  // Two positive (p, q), one not (m): the quad p, q, cut(q, m), cut(p, m).
-  const int p = pos[0], q = pos[1], m = neg[0];
-  double qmx, qmy, pmx, pmy;
-  cut(q, m, qmx, qmy);
-  cut(p, m, pmx, pmy);
-  {
-    const double tx[3] = {x[p], x[q], qmx}, ty[3] = {y[p], y[q], qmy}, ts[3] = {s[p], s[q], 0.0};
-    add_triangle(a, tx, ty, ts);
-  }
-  {
-    const double tx[3] = {x[p], qmx, pmx}, ty[3] = {y[p], qmy, pmy}, ts[3] = {s[p], 0.0, 0.0};
-    add_triangle(a, tx, ty, ts);
+  } else if constexpr (np == 2) {
+    constexpr int m = !(Pos & 1) ? 0 : !(Pos & 2) ? 1 : 2;
+    constexpr int p = m == 0 ? 1 : 0, q = m == 2 ? 1 : 2;
+    double qmx, qmy, pmx, pmy;
+    cut(q, m, qmx, qmy);
+    cut(p, m, pmx, pmy);
+    {
+      const double tx[3] = {x[p], x[q], qmx}, ty[3] = {y[p], y[q], qmy}, ts[3] = {s[p], s[q], 0.0};
+      add_triangle(a, tx, ty, ts);
+    }
+    {
+      const double tx[3] = {x[p], qmx, pmx}, ty[3] = {y[p], qmy, pmy}, ts[3] = {s[p], 0.0, 0.0};
+      add_triangle(a, tx, ty, ts);
+    }
   }
 }
 
@@ -201,6 +335,59 @@ void unite(int* parent, int a, int b) {
   b = find_root(parent, b);
   if (a != b) parent[std::max(a, b)] = std::min(a, b);
 }
+
+// A cell partly in contact, for its signs Mask (bit c: corner c > 0, bit 4: the centre > 0)
+// known at compile time. Corners in the order 00, 10, 11, 01 (counter-clockwise, relative to
+// the centre); s their values, lab their run labels (used for the positive ones). Triangle C
+// (corner C, corner C + 1, centre), clipped; the contact area it adds goes to the run of its
+// first positive corner, else of the cell's last positive one.
+template <unsigned Mask, int C>
+[[gnu::always_inline]] inline void clipped_triangle(const double s[4], double sc, double X,
+                                                    double Y, const int lab[4], int any_pos,
+                                                    Acc& cell, double* part_area) {
+  constexpr int C2 = (C + 1) % 4;
+  constexpr unsigned Pos = (Mask >> C & 1) | (Mask >> C2 & 1) << 1 | (Mask >> 4 & 1) << 2;
+  if constexpr (Pos != 0) {
+    const double cxr[4] = {-X, X, X, -X}, cyr[4] = {-Y, -Y, Y, Y};
+    const double tx[3] = {cxr[C], cxr[C2], 0.0}, ty[3] = {cyr[C], cyr[C2], 0.0};
+    const double ts[3] = {s[C], s[C2], sc};
+    const double before = cell.area;
+    add_clipped<Pos>(cell, tx, ty, ts);
+    const double added = cell.area - before;  // >= 0: adding 0 changes no sum
+    part_area[Mask >> C & 1 ? lab[C] : Mask >> C2 & 1 ? lab[C2] : any_pos] += added;
+  }
+}
+
+// The cell's integrals (area, force, first moments about the cell centre, int s^2) and its
+// share of the regions' areas; with a positive centre its positive corners are joined
+// through it. All inlined on local copies: the triangles' divisions overlap, the sums stay in
+// registers, and the cell's signs decide nothing at run time.
+template <unsigned Mask>
+Acc clipped_cell(const double* corners, double sc, double X, double Y, const int* labels,
+                 int* parent, double* part_area) {
+  const double s[4] = {corners[0], corners[1], corners[2], corners[3]};
+  const int lab[4] = {labels[0], labels[1], labels[2], labels[3]};
+  constexpr int last = Mask & 8 ? 3 : Mask & 4 ? 2 : Mask & 2 ? 1 : 0;  // a positive corner
+  const int any_pos = lab[last];
+  if constexpr ((Mask & 16) != 0)
+    for (int c = 0; c < last; ++c)
+      if (Mask >> c & 1) unite(parent, lab[c], any_pos);
+  Acc cell;
+  clipped_triangle<Mask, 0>(s, sc, X, Y, lab, any_pos, cell, part_area);
+  clipped_triangle<Mask, 1>(s, sc, X, Y, lab, any_pos, cell, part_area);
+  clipped_triangle<Mask, 2>(s, sc, X, Y, lab, any_pos, cell, part_area);
+  clipped_triangle<Mask, 3>(s, sc, X, Y, lab, any_pos, cell, part_area);
+  return cell;
+}
+
+// clipped_cell by the cell's signs: one indirect call per cell instead of a mispredicted
+// branch or two per triangle and per corner.
+using ClippedCell = Acc (*)(const double*, double, double, double, const int*, int*, double*);
+template <std::size_t... M>
+constexpr std::array<ClippedCell, sizeof...(M)> clipped_cells(std::index_sequence<M...>) {
+  return {{&clipped_cell<M>...}};
+}
+constexpr std::array<ClippedCell, 32> kClippedCell = clipped_cells(std::make_index_sequence<32>());
 
 // The smallest node gap, refined by a quadratic through the 3x3 nodes around it. A neighbour
 // more than `jump` above the minimum (a miss, a far-side hit, a crease) is not smooth data:
@@ -249,17 +436,123 @@ inline bool patch_contains(const QuadricPatch& p, const Eigen::Vector3d& x) {
   return !p.has_plane || p.plane_normal.dot(x - p.plane_point) <= 0.0;
 }
 
+// Roots farther than this are left to patch_contains (no overflow in the forms below).
+constexpr double kTooFar = 1e200;
+
+// A patch's bounds (patch_contains) along the pad's rays o0 + x u + y v + t n, as linear forms
+// that are positive inside: slack = p0 + px x + py y + pt t for each of the box's six faces
+// (c_k - lo_k, hi_k - c_k with c = axes^T (p - center)) and for the plane (-m . (p - point)).
+// Evaluated so, a slack differs from the value patch_contains computes by a few dozen
+// rounding errors of its terms; margin(t) = mu0 + mu1 t is over a hundred times that. Beyond
+// the margin the slack's sign is patch_contains's answer; within it (a root on a face to about
+// 1e-12 m), or for bounds that are not finite, or huge, patch_contains itself is asked.
+// A face whose slack exceeds the margin over a whole row of nodes, for every root t >= 0 in
+// it, is not evaluated per node: a patch that the pad lies well inside costs nothing.
+struct PatchBounds {
+  int forms = 0;
+  double p0[7], px[7], py[7], pt[7];
+  double mu0 = kNaN, mu1 = 0.0;  // NaN: every root is left to patch_contains
+  double x_lo = 0.0, x_hi = 0.0, y_lo = 0.0, y_hi = 0.0;  // the nodes' extent
+
+  PatchBounds(const QuadricPatch& p, const Eigen::Vector3d& o0, const PadFrame& f,
+              const GridGeom& G) {
+    const Eigen::Vector3d r = o0 - p.center;
+    double amax = 1.0, scale = 1.0 + r.cwiseAbs().sum() + p.center.cwiseAbs().sum() +
+                               o0.cwiseAbs().sum() + 2.0 * (G.w + G.l);
+    for (int k = 0; k < 3; ++k) {
+      const Eigen::Vector3d a = p.axes.col(k);
+      const double a0 = a.dot(r), au = a.dot(f.u), av = a.dot(f.v), an = a.dot(f.n);
+      add(a0 - p.lo[k], au, av, an);
+      add(p.hi[k] - a0, -au, -av, -an);
+      amax = std::max(amax, a.cwiseAbs().maxCoeff());
+    }
+    if (p.has_plane) {
+      const Eigen::Vector3d& m = p.plane_normal;
+      add(-m.dot(o0 - p.plane_point), -m.dot(f.u), -m.dot(f.v), -m.dot(f.n));
+      amax = std::max(amax, m.cwiseAbs().maxCoeff());
+      scale += p.plane_point.cwiseAbs().sum();
+    }
+    bool fast = amax <= 1e100 && scale <= 1e100;
+    for (int c = 0; c < forms; ++c)
+      fast = fast && !std::isnan(p0[c]) && std::isfinite(px[c]) && std::isfinite(py[c]) &&
+             std::isfinite(pt[c]);
+    if (!fast) {
+      forms = 0;
+      return;
+    }
+    mu0 = 1e-12 * amax * scale;
+    mu1 = 4e-12 * amax;
+    x_lo = G.x(0);
+    x_hi = G.x(G.n);
+    y_lo = G.y(0);
+    y_hi = G.y(G.n);
+  }
+
+  void add(double a, double b, double c, double d) {
+    p0[forms] = a;
+    px[forms] = b;
+    py[forms] = c;
+    pt[forms] = d;
+    ++forms;
+  }
+
+  // The least slack at the nodes (x[q], y[q]) for their roots t[q], into slack: +inf where no
+  // face can be near (one beyond the margin at every node, for every root t >= 0, is not
+  // evaluated), NaN for a root too far (or for bounds left to patch_contains: mu0 NaN). Or,
+  // with slack not set: no root is ahead, or every root ahead is on the patch beyond doubt.
+  enum Slacks { kNoneAhead, kAllOn, kSet };
+  Slacks slacks(const double* x, const double* y, int N, const double* t, double* slack) const {
+    double t_lo, t_hi;
+    range_ahead(t, N, t_lo, t_hi);
+    if (!(t_lo <= t_hi)) return kNoneAhead;
+    const double m = mu0 + mu1 * std::min(t_hi, kTooFar);
+    bool filled = false;
+    for (int c = 0; c < forms; ++c) {
+      const double a = p0[c], bx = px[c], by = py[c], bt = pt[c];
+      const double least = a + std::min(bx * x_lo, bx * x_hi) + std::min(by * y_lo, by * y_hi) +
+                           std::min(bt * t_lo, bt * std::min(t_hi, kTooFar));
+      if (least > m) continue;
+      if (!filled) std::fill(slack, slack + N, kInf);
+      filled = true;
+      for (int q = 0; q < N; ++q) {
+        const double s = a + bx * x[q] + by * y[q] + bt * t[q], s0 = slack[q];
+        slack[q] = s < s0 ? s : s0;
+      }
+    }
+    if (!filled && m == m && t_hi <= kTooFar) return kAllOn;
+    if (!filled) std::fill(slack, slack + N, kInf);
+    if (t_hi > kTooFar)
+      for (int q = 0; q < N; ++q)
+        if (t[q] > kTooFar) slack[q] = kNaN;
+    return kSet;
+  }
+};
+
 // Scratch buffers, reused across calls on one thread. A public entry point fetches them once
 // and passes them down by reference: in a shared library every access to a thread_local is a
 // __tls_get_addr call, and GCC re-derived the address inside the cell loop (at each push_back),
 // which an opaque reference returned by a non-inlined function prevents.
+// The nodes' pad coordinates x = G.x(i), y = G.y(j) in the layout of the gaps, for a grid and
+// pad size.
+struct NodeCoords {
+  int n = -1;
+  double w = 0.0, l = 0.0;
+  std::vector<double> x, y;
+};
+
 struct Workspace {
   std::vector<double> gaps, roots, sigma;
+  NodeCoords coords[2];                          // the last two grids' (hand fit, evaluation)
+  int coords_next = 0;                           // the one to replace
   std::vector<double> cell_f, cell_x, cell_y;    // per contact cell: force, pressure centroid
   std::vector<int> label, parent;                // nodes' run labels; union-find over runs
+  std::vector<int> run_lo, run_hi;               // per run: its first and last column
+  std::vector<int> row_runs;                     // per row of nodes: its first run
+  std::vector<double> full;                      // a row's cells as if wholly in contact
   std::vector<int> full_cells;                   // per run
   std::vector<double> part_area;                 // per run, then per component
   std::vector<QuadricOnPad> patch_rays;          // contact_from_patches' quadrics
+  std::vector<PatchBounds> patch_bounds;         // and their bounds
   std::vector<Eigen::Vector3d> pv;               // mesh vertices in pad coordinates
   std::vector<unsigned char> outcode;            // mesh vertices: outside which footprint sides
 };
@@ -267,6 +560,69 @@ struct Workspace {
 [[gnu::noinline]] Workspace& workspace() {
   thread_local Workspace ws;
   return ws;
+}
+
+// v's first n elements, growing it when it is shorter but never shrinking it: a call on a
+// smaller grid (the hand fit's) does not make the next larger one zero its buffers again.
+template <class T>
+T* scratch(std::vector<T>& v, std::size_t n) {
+  if (v.size() < n) v.resize(n);
+  return v.data();
+}
+
+// The nodes' pad coordinates (kept for the last two grids and pad sizes: the planner evaluates
+// one pad over and over, with the hand fit's grid and its own).
+const NodeCoords& node_coords(Workspace& ws, const GridGeom& G) {
+  for (const NodeCoords& c : ws.coords)
+    if (c.n == G.n && c.w == G.w && c.l == G.l) return c;
+  NodeCoords& c = ws.coords[ws.coords_next];
+  ws.coords_next ^= 1;
+  c.x.resize(G.nodes());
+  c.y.resize(G.nodes());
+  for (int j = 0; j <= G.n; ++j)
+    for (int i = 0; i <= G.n; ++i) {
+      c.x[G.id(i, j)] = G.x(i);
+      c.y[G.id(i, j)] = G.y(j);
+    }
+  c.n = G.n;
+  c.w = G.w;
+  c.l = G.l;
+  return c;
+}
+
+// The four-triangle integrals of whole cells in contact in closed form, for the cells i0..i1
+// of a row (s0, s3: its rows of nodes below and above): force, first moments about the pad
+// centre, int s^2, and the pressure centroid. Computed for every cell of the row, two at a time
+// (the outputs restrict: the compiler could not otherwise tell that they do not overlap the
+// nodes); used for the cells that are whole.
+struct WholeCells {
+  double kforce, kfx, kfy, kfss;  // cell area / 4, X^2 Y / 3, X Y^2 / 3, cell area / 48
+  double X, yc;                   // half the cell width; the row's cell centre y
+};
+
+void whole_cells(const GridGeom G, const double* __restrict s0, const double* __restrict s3,
+                 int i0, int i1, const WholeCells k, double* __restrict force,
+                 double* __restrict mx, double* __restrict my, double* __restrict fss,
+                 double* __restrict px, double* __restrict py) {
+  for (int i = i0; i <= i1; ++i) {
+    // Corners 00, 10, 11, 01 (counter-clockwise): s[0] .. s[3] of the partial cells.
+    const double a = s0[i], b = s0[i + 1], c = s3[i + 1], e = s3[i];
+    const double sum = a + b + c + e;
+    const double sc = 0.25 * sum;
+    const double f = k.kforce * sum;
+    const double fx = k.kfx * (b + c - a - e);  // about the cell centre
+    const double fy = k.kfy * (c + e - a - b);
+    const double t0 = a + b + sc, t1 = b + c + sc, t2 = c + e + sc, t3 = e + a + sc;
+    const double sq = 4 * sc * sc + 2 * a * a + 2 * b * b + 2 * c * c + 2 * e * e;
+    const double xc = G.x(i) + k.X;
+    const int o = i - i0;
+    force[o] = f;
+    mx[o] = fx + xc * f;
+    my[o] = fy + k.yc * f;
+    fss[o] = k.kfss * (sq + (t0 * t0 + t1 * t1 + t2 * t2 + t3 * t3));
+    px[o] = xc + fx / f;
+    py[o] = k.yc + fy / f;
+  }
 }
 
 // The integration of the node gaps (see the file comment). `gaps` has (n+1)^2 entries.
@@ -283,142 +639,165 @@ PadContact integrate_gaps(const double* gaps, const PadFrame& frame, const PadSp
   out.grid.length = pad.length;
   out.grid.pressure.assign(N, 0.0);
 
-  // First touch: the first of the smallest finite gaps. The running minimum is kept as a
-  // value (not re-read through its index, a load on the loop's critical path).
-  int kmin = -1;
-  double gap_best = std::numeric_limits<double>::infinity();
-  for (int q = 0; q < N; ++q) {
-    const double g = gaps[q];
-    const bool hit = std::isfinite(g);
-    out.misses += !hit;
-    if (hit && g < gap_best) {
-      gap_best = g;
-      kmin = q;
-    }
-  }
+  // First touch: the first of the smallest finite gaps.
+  const int kmin = first_min_finite(gaps, N, out.misses);
   if (kmin < 0) return out;
   const double g_min = refined_min_gap(gaps, G, kmin, d);
   out.gap_min = g_min;
 
   // Signed pressure at the nodes (a miss counts as delta = -d: the contact ends between).
-  // Regions: the positive nodes of a row form runs, labelled 0, 1, ... in row-major order
-  // (label[q] = -1 off the contact); runs that share a column in adjacent rows are joined
-  // (4-connectivity) here, and the diagonal corners of cells with a positive centre in the
-  // cell loop. The union-find is over the few runs, not over every node.
-  ws.sigma.resize(N);
-  ws.label.resize(N);
-  ws.parent.clear();
-  double* const sigma = ws.sigma.data();
+  double* const sigma = scratch(ws.sigma, N);
   double* const pressure = out.grid.pressure.data();
-  int* const label = ws.label.data();
+  int* const label = scratch(ws.label, N);
+  const double s_miss = -k * d;
+  for (int q = 0; q < N; ++q) {
+    const double g = gaps[q];
+    const double s = std::isfinite(g) ? k * (d - (g - g_min)) : s_miss;
+    sigma[q] = s;
+    pressure[q] = s > 0 ? s : 0.0;
+  }
+
+  // Regions: the positive nodes of a row form runs, labelled 0, 1, ... in row-major order
+  // (label[q], set for the positive nodes only); runs of adjacent rows that share a column are
+  // joined (4-connectivity) here, and the diagonal corners of cells with a positive centre in
+  // the cell loop. The union-find is over the few runs, not over every node.
   std::vector<int>& parent = ws.parent;
+  std::vector<int>& run_lo = ws.run_lo;
+  std::vector<int>& run_hi = ws.run_hi;
+  parent.clear();
+  run_lo.clear();
+  run_hi.clear();
+  int* const row_runs = scratch(ws.row_runs, n + 3);  // row j's: row_runs[j] .. row_runs[j + 1]
   int ilo = n, ihi = 0, jlo = n, jhi = 0;  // bounding box of the positive nodes
-  for (int j = 0; j <= n; ++j) {
-    int run = -1, joined = -1;  // the current run's label; the run above it last joined to
-    for (int i = 0, q = G.id(0, j); i <= n; ++i, ++q) {
-      const double s = std::isfinite(gaps[q]) ? k * (d - (gaps[q] - g_min)) : -k * d;
-      sigma[q] = s;
-      if (!(s > 0)) {
-        label[q] = run = -1;
+  for (int j = 0, above = 0; j <= n; ++j) {  // above: the first run of row j - 1
+    const double* const s = sigma + G.id(0, j);
+    int* const lab = label + G.id(0, j);
+    const int first = static_cast<int>(parent.size());
+    row_runs[j] = first;
+    for (int i = 0; i <= n;) {
+      if (!(s[i] > 0)) {
+        ++i;
         continue;
       }
-      pressure[q] = s;
-      if (run < 0) {  // a run starts
-        run = static_cast<int>(parent.size());
-        parent.push_back(run);
-        joined = -1;
-        ilo = std::min(ilo, i);
-        jlo = std::min(jlo, j);
-        jhi = j;
-      }
-      label[q] = run;
-      ihi = std::max(ihi, i);
-      const int above = j > 0 ? label[q - n1] : -1;
-      if (above >= 0 && above != joined) {
-        unite(parent.data(), run, above);
-        joined = above;
+      const int run = static_cast<int>(parent.size()), i0 = i;
+      while (i <= n && s[i] > 0) ++i;
+      std::fill(lab + i0, lab + i, run);
+      parent.push_back(run);
+      run_lo.push_back(i0);
+      run_hi.push_back(i - 1);
+      ilo = std::min(ilo, i0);
+      ihi = std::max(ihi, i - 1);
+      jlo = std::min(jlo, j);
+      jhi = j;
+    }
+    const int last = static_cast<int>(parent.size());
+    for (int a = above, b = first; a < first && b < last;) {  // runs in column order
+      if (run_hi[a] < run_lo[b]) {
+        ++a;
+      } else if (run_hi[b] < run_lo[a]) {
+        ++b;
+      } else {
+        unite(parent.data(), a, b);
+        ++(run_hi[a] < run_hi[b] ? a : b);
       }
     }
+    above = first;
   }
+  row_runs[n + 1] = row_runs[n + 2] = static_cast<int>(parent.size());
   if (ilo > ihi) return out;
   const int runs = static_cast<int>(parent.size());
-  ws.full_cells.assign(runs, 0);   // whole cells in contact, by the label of corner 00
-  ws.part_area.assign(runs, 0.0);  // contact area of the other cells, by owning label
-  int* const full_cells = ws.full_cells.data();
-  double* const part_area = ws.part_area.data();
+  int* const full_cells = scratch(ws.full_cells, runs);  // whole cells, by corner 00's label
+  double* const part_area = scratch(ws.part_area, runs);  // the others' area, by owning label
+  std::fill_n(full_cells, runs, 0);
+  std::fill_n(part_area, runs, 0.0);
 
   // Only cells touching a positive node can carry pressure.
   const int ci0 = std::max(0, ilo - 1), ci1 = std::min(n - 1, ihi);
   const int cj0 = std::max(0, jlo - 1), cj1 = std::min(n - 1, jhi);
-  const std::size_t max_cells = static_cast<std::size_t>(ci1 - ci0 + 1) * (cj1 - cj0 + 1);
-  ws.cell_f.resize(max_cells);
-  ws.cell_x.resize(max_cells);
-  ws.cell_y.resize(max_cells);
-  double* const cell_f = ws.cell_f.data();
-  double* const cell_x = ws.cell_x.data();
-  double* const cell_y = ws.cell_y.data();
+  const int row_cells = ci1 - ci0 + 1;
+  const std::size_t max_cells = static_cast<std::size_t>(row_cells) * (cj1 - cj0 + 1);
+  double* const cell_f = scratch(ws.cell_f, max_cells);
+  double* const cell_x = scratch(ws.cell_x, max_cells);
+  double* const cell_y = scratch(ws.cell_y, max_cells);
+  // A stretch of whole cells in contact (whole_cells), from its first cell on.
+  double* const full_f = scratch(ws.full, 6 * static_cast<std::size_t>(row_cells));
+  double* const full_mx = full_f + row_cells;
+  double* const full_my = full_mx + row_cells;
+  double* const full_fss = full_my + row_cells;
+  double* const full_x = full_fss + row_cells;
+  double* const full_y = full_x + row_cells;
   std::size_t cells = 0;
 
   Acc total;
   const double X = G.hx / 2, Y = G.hy / 2, cell_area = G.hx * G.hy;
-  // The four-triangle integrals of a whole cell in contact: closed-form factors.
-  const double kforce = cell_area / 4, kfx = X * X * Y / 3, kfy = X * Y * Y / 3,
-               kfss = cell_area / 48;
-  // Corners in the order 00, 10, 11, 01 (counter-clockwise), relative to the cell centre.
-  const double cxr[4] = {-X, X, X, -X}, cyr[4] = {-Y, -Y, Y, Y};
+  WholeCells whole;  // the closed-form factors of a whole cell in contact
+  whole.kforce = cell_area / 4;
+  whole.kfx = X * X * Y / 3;
+  whole.kfy = X * Y * Y / 3;
+  whole.kfss = cell_area / 48;
+  whole.X = X;
+  // Cells row by row, in order. The whole cells in contact are the stretches where a run of
+  // the row of nodes below overlaps one of the row above by two nodes or more (found by
+  // walking both rows' runs); the other cells touch a node that is not positive.
   for (int j = cj0; j <= cj1; ++j) {
     const double yc = G.y(j) + Y;
-    for (int i = ci0; i <= ci1; ++i) {
-      const int id0 = G.id(i, j);
-      const int id[4] = {id0, id0 + 1, id0 + 1 + n1, id0 + n1};
-      const double s[4] = {sigma[id[0]], sigma[id[1]], sigma[id[2]], sigma[id[3]]};
-      const double smax = std::max(std::max(s[0], s[1]), std::max(s[2], s[3]));
-      if (smax <= 0) continue;
-      const double sum = s[0] + s[1] + s[2] + s[3];
-      const double sc = 0.25 * sum;
-      Acc cell;
-      if (std::min(std::min(s[0], s[1]), std::min(s[2], s[3])) > 0) {
-        // Whole cell in contact: the four-triangle integrals in closed form.
-        cell.area = cell_area;
-        cell.force = kforce * sum;
-        cell.fx = kfx * (s[1] + s[2] - s[0] - s[3]);
-        cell.fy = kfy * (s[2] + s[3] - s[0] - s[1]);
-        const double t0 = s[0] + s[1] + sc, t1 = s[1] + s[2] + sc, t2 = s[2] + s[3] + sc,
-                     t3 = s[3] + s[0] + sc;
-        const double sq = 4 * sc * sc + 2 * s[0] * s[0] + 2 * s[1] * s[1] + 2 * s[2] * s[2] +
-                          2 * s[3] * s[3];
-        cell.fss = kfss * (sq + (t0 * t0 + t1 * t1 + t2 * t2 + t3 * t3));
-        ++full_cells[label[id0]];
-      } else {
-        int any_pos = -1;  // the label of a positive corner
-        for (int c = 0; c < 4; ++c)
-          if (s[c] > 0) any_pos = label[id[c]];
-        if (sc > 0)  // positive centre: the cell's positive corners are joined through it
-          for (int c = 0; c < 4; ++c)
-            if (s[c] > 0) unite(parent.data(), label[id[c]], any_pos);
-        for (int c = 0; c < 4; ++c) {
-          const int c2 = (c + 1) % 4;
-          const double tx[3] = {cxr[c], cxr[c2], 0.0}, ty[3] = {cyr[c], cyr[c2], 0.0};
-          const double ts[3] = {s[c], s[c2], sc};
-          const double before = cell.area;
-          add_clipped(cell, tx, ty, ts);
-          const double added = cell.area - before;
-          if (added > 0)
-            part_area[s[c] > 0 ? label[id[c]] : (s[c2] > 0 ? label[id[c2]] : any_pos)] += added;
+    whole.yc = yc;
+    const double* const s0 = sigma + G.id(0, j);  // corners 00, 10 at i, i + 1; 01, 11 above
+    const double* const s3 = s0 + n1;
+    int a = row_runs[j], b = row_runs[j + 1];
+    const int a_end = row_runs[j + 1], b_end = row_runs[j + 2];
+    for (int i = ci0;;) {
+      int f0 = ci1 + 1, f1 = ci1, run = -1;  // the next stretch of whole cells, f0 .. f1
+      while (a < a_end && b < b_end) {
+        const int lo = std::max(run_lo[a], run_lo[b]), hi = std::min(run_hi[a], run_hi[b]);
+        const int ra = a;
+        ++(run_hi[a] < run_hi[b] ? a : b);
+        if (hi > lo) {
+          f0 = lo;
+          f1 = hi - 1;
+          run = ra;
+          break;
         }
       }
-      if (cell.force <= 0) continue;
-      const double xc = G.x(i) + X;
-      const double fx = cell.fx + xc * cell.force, fy = cell.fy + yc * cell.force;
-      total.area += cell.area;
-      total.force += cell.force;
-      total.fx += fx;
-      total.fy += fy;
-      total.fss += cell.fss;
-      cell_f[cells] = cell.force;
-      cell_x[cells] = xc + cell.fx / cell.force;  // the cell's pressure centroid
-      cell_y[cells] = yc + cell.fy / cell.force;
-      ++cells;
+      for (; i < f0; ++i) {  // cells not wholly in contact
+        const double s[4] = {s0[i], s0[i + 1], s3[i + 1], s3[i]};
+        const double smax = std::max(std::max(s[0], s[1]), std::max(s[2], s[3]));
+        if (smax <= 0) continue;
+        const int id0 = G.id(i, j);
+        const int lab[4] = {label[id0], label[id0 + 1], label[id0 + 1 + n1], label[id0 + n1]};
+        const double sc = 0.25 * (s[0] + s[1] + s[2] + s[3]);
+        const unsigned mask = (s[0] > 0) | (s[1] > 0) << 1 | (s[2] > 0) << 2 | (s[3] > 0) << 3 |
+                              (sc > 0) << 4;
+        const Acc cell = kClippedCell[mask](s, sc, X, Y, lab, parent.data(), part_area);
+        if (cell.force <= 0) continue;
+        const double xc = G.x(i) + X;
+        total.area += cell.area;
+        total.force += cell.force;
+        total.fx += cell.fx + xc * cell.force;  // first moments about the pad centre
+        total.fy += cell.fy + yc * cell.force;
+        total.fss += cell.fss;
+        cell_f[cells] = cell.force;
+        cell_x[cells] = xc + cell.fx / cell.force;  // the cell's pressure centroid
+        cell_y[cells] = yc + cell.fy / cell.force;
+        ++cells;
+      }
+      if (run < 0) break;
+      // Whole cells f0 .. f1 in contact: the four-triangle integrals in closed form.
+      whole_cells(G, s0, s3, f0, f1, whole, full_f, full_mx, full_my, full_fss, full_x, full_y);
+      full_cells[run] += f1 - f0 + 1;  // corner 00 of each is in the run below
+      for (int c = 0; c <= f1 - f0; ++c) {
+        if (full_f[c] <= 0) continue;
+        total.area += cell_area;
+        total.force += full_f[c];
+        total.fx += full_mx[c];
+        total.fy += full_my[c];
+        total.fss += full_fss[c];
+        cell_f[cells] = full_f[c];
+        cell_x[cells] = full_x[c];
+        cell_y[cells] = full_y[c];
+        ++cells;
+      }
+      i = f1 + 1;
     }
   }
   if (!(total.force > 0)) return out;
@@ -427,12 +806,13 @@ PadContact integrate_gaps(const double* gaps, const PadFrame& frame, const PadSp
   out.area = total.area;
   out.force = total.force;
   out.centroid_P = Eigen::Vector2d(total.fx / total.force, total.fy / total.force);
-  double moment = 0.0;
   const double cx = out.centroid_P.x(), cy = out.centroid_P.y();
-  for (std::size_t c = 0; c < cells; ++c) {
+  for (std::size_t c = 0; c < cells; ++c) {  // the cells' distances (in cell_x), two at a time
     const double dx = cell_x[c] - cx, dy = cell_y[c] - cy;
-    moment += cell_f[c] * std::sqrt(dx * dx + dy * dy);
+    cell_x[c] = std::sqrt(dx * dx + dy * dy);
   }
+  double moment = 0.0;
+  for (std::size_t c = 0; c < cells; ++c) moment += cell_f[c] * cell_x[c];
   out.e_n = moment / total.force;
   // Pressure-weighted mean gap: g = g_min + d - s / k on the contact.
   const double z = g_min + d - total.fss / (k * total.force);
@@ -472,18 +852,16 @@ PadContact contact_from_quadric(const Quadric& quadric, const PadFrame& frame,
   validate_quadric("contact_from_quadric: quadric", quadric);
   Workspace& ws = workspace();
   const GridGeom G(pad, options.grid);
-  const int n1 = G.n + 1;
-  const QuadricOnPad q(quadric, frame.origin - options.backoff * frame.n, frame);
-  ws.gaps.resize(G.nodes());
-  ws.roots.resize(2 * n1);
-  double* const t0 = ws.roots.data();
-  double* const t1 = t0 + n1;
-  for (int j = 0; j <= G.n; ++j) {
-    q.row_roots(G, j, t0, t1);
-    double* const row = ws.gaps.data() + G.id(0, j);
-    for (int i = 0; i <= G.n; ++i) row[i] = nearest_ahead(t0[i], t1[i]) - options.backoff;
-  }
-  return integrate_gaps(ws.gaps.data(), frame, pad, options, ws);
+  const int N = G.nodes();
+  const double backoff = options.backoff;
+  const QuadricOnPad q(quadric, frame.origin - backoff * frame.n, frame);
+  const NodeCoords& xy = node_coords(ws, G);
+  double* const gaps = scratch(ws.gaps, N);
+  double* const t0 = scratch(ws.roots, 2 * N);
+  double* const t1 = t0 + N;
+  q.roots(xy.x.data(), xy.y.data(), N, t0, t1);
+  for (int k = 0; k < N; ++k) gaps[k] = nearest_ahead(t0[k], t1[k]) - backoff;
+  return integrate_gaps(gaps, frame, pad, options, ws);
 }
 
 PadContact contact_from_constriction(const Constriction& c, const PadFrame& frame,
@@ -495,36 +873,35 @@ PadContact contact_from_constriction(const Constriction& c, const PadFrame& fram
   require_unit("Constriction.plane_normal", c.plane_normal);
   Workspace& ws = workspace();
   const GridGeom G(pad, options.grid);
+  const int N = G.nodes();
   const Eigen::Vector3d o0 = frame.origin - options.backoff * frame.n;
   const QuadricOnPad q1(c.first, o0, frame), q2(c.second, o0, frame);
   // Side of the cutting plane along the ray: s0 + sx x + sy y + sn t.
   const Eigen::Vector3d& m = c.plane_normal;
   const double s0 = m.dot(o0 - c.plane_point), sx = m.dot(frame.u), sy = m.dot(frame.v),
                sn = m.dot(frame.n);
-  const int n1 = G.n + 1;
-  ws.gaps.resize(G.nodes());
-  ws.roots.resize(4 * n1);
-  double* const r1 = ws.roots.data();  // quadric 1's two roots per node of the row, then 2's
-  double* const r2 = r1 + 2 * n1;
-  for (int j = 0; j <= G.n; ++j) {
-    q1.row_roots(G, j, r1, r1 + n1);
-    q2.row_roots(G, j, r2, r2 + n1);
-    double* const row = ws.gaps.data() + G.id(0, j);
-    for (int i = 0; i <= G.n; ++i) {
-      // The nearest root t >= 0 that lies on its own quadric's side of the plane.
-      const double side0 = s0 + sx * G.x(i) + sy * G.y(j);
-      double best = kNaN;
-      for (int which = 0; which < 2; ++which)
-        for (int r = 0; r < 2; ++r) {
-          const double t = (which == 0 ? r1 : r2)[r * n1 + i];
-          if (!(t >= 0.0) || t >= best) continue;
-          const bool first_side = side0 + sn * t <= 0.0;
-          if (first_side == (which == 0)) best = t;
-        }
-      row[i] = best - options.backoff;
-    }
+  const NodeCoords& xy = node_coords(ws, G);
+  const double* const x = xy.x.data();
+  const double* const y = xy.y.data();
+  double* const gaps = scratch(ws.gaps, N);
+  double* const r1 = scratch(ws.roots, 4 * N);  // quadric 1's two roots per node, then 2's
+  double* const r2 = r1 + 2 * N;
+  q1.roots(x, y, N, r1, r1 + N);
+  q2.roots(x, y, N, r2, r2 + N);
+  for (int k = 0; k < N; ++k) {
+    // The nearest root t >= 0 that lies on its own quadric's side of the plane.
+    const double side0 = s0 + sx * x[k] + sy * y[k];
+    double best = kNaN;
+    for (int which = 0; which < 2; ++which)
+      for (int r = 0; r < 2; ++r) {
+        const double t = (which == 0 ? r1 : r2)[r * N + k];
+        if (!(t >= 0.0) || t >= best) continue;
+        const bool first_side = side0 + sn * t <= 0.0;
+        if (first_side == (which == 0)) best = t;
+      }
+    gaps[k] = best - options.backoff;
   }
-  return integrate_gaps(ws.gaps.data(), frame, pad, options, ws);
+  return integrate_gaps(gaps, frame, pad, options, ws);
 }
 
 bool QuadricPatch::contains(const Eigen::Vector3d& x) const { return patch_contains(*this, x); }
@@ -543,39 +920,108 @@ PadContact contact_from_patches(const std::vector<QuadricPatch>& patches, const 
   }
   Workspace& ws = workspace();
   const GridGeom G(pad, options.grid);
-  const Eigen::Vector3d o0 = frame.origin - options.backoff * frame.n;
+  const int N = G.nodes(), np = static_cast<int>(patches.size());
+  const double backoff = options.backoff;
+  const Eigen::Vector3d o0 = frame.origin - backoff * frame.n;
   std::vector<QuadricOnPad>& qs = ws.patch_rays;
+  std::vector<PatchBounds>& bounds = ws.patch_bounds;
   qs.clear();
-  for (const QuadricPatch& p : patches) qs.emplace_back(p.quadric, o0, frame);
-  const int n1 = G.n + 1, np = static_cast<int>(patches.size());
-  ws.gaps.resize(G.nodes());
-  ws.roots.resize(2 * n1 * np);  // per patch: its two roots per node of the row
-  double* const roots = ws.roots.data();
-  for (int j = 0; j <= G.n; ++j) {
-    for (int k = 0; k < np; ++k)
-      qs[k].row_roots(G, j, roots + 2 * n1 * k, roots + 2 * n1 * k + n1);
-    const double y = G.y(j);
-    double* const row = ws.gaps.data() + G.id(0, j);
-    for (int i = 0; i <= G.n; ++i) {
-      // The nearest root t >= 0 on any patch that lies on that patch. Per patch the nearer
-      // root is tried first, and the farther one only when the nearer is not taken: the same
-      // minimum as trying both, with fewer membership tests.
-      const double x = G.x(i);
-      const Eigen::Vector3d o = o0 + x * frame.u + y * frame.v;
-      double best = kNaN;
-      for (int k = 0; k < np; ++k) {
-        double near = roots[2 * n1 * k + i], far = roots[2 * n1 * k + n1 + i];
-        if (far < near) std::swap(near, far);
-        for (const double t : {near, far})
-          if (t >= 0.0 && !(t >= best) && patch_contains(patches[k], o + t * frame.n)) {
-            best = t;
-            break;
-          }
+  bounds.clear();
+  for (const QuadricPatch& p : patches) {
+    qs.emplace_back(p.quadric, o0, frame);
+    bounds.emplace_back(p, o0, frame, G);
+  }
+  const NodeCoords& xy = node_coords(ws, G);
+  const double* const x = xy.x.data();
+  const double* const y = xy.y.data();
+  // Per patch its roots at the nodes, the nearer first; then the best root so far at each node
+  // (+inf: none; -1: a root within the margin of a bound of its patch), the farther roots where
+  // they are needed, and the roots' slacks.
+  double* const roots = scratch(ws.roots, static_cast<std::size_t>(2 * np + 3) * N);
+  auto near_of = [&](int k) { return roots + static_cast<std::size_t>(2 * k) * N; };
+  double* const best = near_of(np);
+  double* const far_needed = best + N;
+  double* const slack = far_needed + N;
+  for (int k = 0; k < np; ++k) qs[k].roots<true>(x, y, N, near_of(k), near_of(k) + N);
+  double* const gaps = scratch(ws.gaps, N);
+  if (np == 1) {
+    // One patch that every root ahead lies on beyond doubt (the common case: a pad well inside
+    // its surface): the nearer root if it is ahead, else the farther one.
+    const double* const near = near_of(0);
+    const double* const far = near + N;
+    if (bounds[0].slacks(x, y, N, near, slack) != PatchBounds::kSet &&
+        bounds[0].slacks(x, y, N, far, slack) != PatchBounds::kSet) {
+      for (int q = 0; q < N; ++q) {
+        const double tn = near[q], tf = far[q];
+        const double g_far = tf >= 0.0 ? tf - backoff : kNaN;
+        gaps[q] = tn >= 0.0 ? tn - backoff : g_far;
       }
-      row[i] = best - options.backoff;
+      return integrate_gaps(gaps, frame, pad, options, ws);
     }
   }
-  return integrate_gaps(ws.gaps.data(), frame, pad, options, ws);
+  std::fill(best, best + N, kInf);
+  for (int k = 0; k < np; ++k) {
+    double* const near = near_of(k);
+    double* const far = near + N;
+    // The nearest root t >= 0 on any patch that lies on that patch: per patch the nearer
+    // root when it is ahead and on the patch, else the farther one when it is (when the nearer
+    // one is, the farther one is not nearer than the best). Each root ahead gives t (on the
+    // patch), +inf (off it) or -1 (within the margin), and best keeps the least: -1 stays.
+    // (The loops are written to be vectorised: loads first, a comparison per select.)
+    const PatchBounds& b = bounds[k];
+    const double mu0 = b.mu0, mu1 = b.mu1;
+    if (b.slacks(x, y, N, near, slack) == PatchBounds::kSet) {
+      for (int q = 0; q < N; ++q) {
+        const double t = near[q], f = far[q], sl = slack[q], m = mu0 + mu1 * t, b0 = best[q];
+        const double off = sl < -m ? kInf : -1.0;
+        const double on_or_off = sl > m ? t : off;
+        const double v = t >= 0.0 ? on_or_off : kInf;
+        best[q] = v < b0 ? v : b0;
+        far_needed[q] = v >= kInf ? f : kNaN;
+      }
+    } else {  // every root ahead is on the patch
+      for (int q = 0; q < N; ++q) {
+        const double t = near[q], f = far[q], b0 = best[q];
+        const double v = t >= 0.0 ? t : kInf;
+        best[q] = v < b0 ? v : b0;
+        far_needed[q] = v >= kInf ? f : kNaN;
+      }
+    }
+    const PatchBounds::Slacks far_slacks = b.slacks(x, y, N, far_needed, slack);
+    if (far_slacks == PatchBounds::kSet) {
+      for (int q = 0; q < N; ++q) {
+        const double t = far_needed[q], sl = slack[q], m = mu0 + mu1 * t, b0 = best[q];
+        const double off = sl < -m ? kInf : -1.0;
+        const double on_or_off = sl > m ? t : off;
+        const double v = t >= 0.0 ? on_or_off : kInf;
+        best[q] = v < b0 ? v : b0;
+      }
+    } else if (far_slacks == PatchBounds::kAllOn) {
+      for (int q = 0; q < N; ++q) {
+        const double t = far_needed[q], b0 = best[q];
+        const double v = t >= 0.0 ? t : kInf;
+        best[q] = v < b0 ? v : b0;
+      }
+    }
+  }
+  for (int q = 0; q < N; ++q) {
+    const double t = best[q];
+    gaps[q] = t < kInf ? t - backoff : kNaN;
+  }
+  // A root within the margin of a bound: that node as patch_contains decides it.
+  for (int q = least(best, N) < 0.0 ? 0 : N; q < N; ++q) {
+    if (!(best[q] < 0.0)) continue;
+    const Eigen::Vector3d o = o0 + x[q] * frame.u + y[q] * frame.v;
+    double t_best = kNaN;
+    for (int k = 0; k < np; ++k)
+      for (const double t : {near_of(k)[q], near_of(k)[N + q]})
+        if (t >= 0.0 && !(t >= t_best) && patch_contains(patches[k], o + t * frame.n)) {
+          t_best = t;
+          break;
+        }
+    gaps[q] = t_best - backoff;
+  }
+  return integrate_gaps(gaps, frame, pad, options, ws);
 }
 
 PadContact contact_from_mesh(const Mesh& mesh, const PadFrame& frame, const PadSpec& pad,
@@ -590,10 +1036,8 @@ PadContact contact_from_mesh(const Mesh& mesh, const PadFrame& frame, const PadS
   // bit operations per triangle).
   enum : unsigned char { kBelowX = 1, kAboveX = 2, kBelowY = 4, kAboveY = 8, kBehind = 16 };
   const std::size_t nv = mesh.vertices.size();
-  ws.pv.resize(nv);
-  ws.outcode.resize(nv);
-  Eigen::Vector3d* const pv = ws.pv.data();
-  unsigned char* const outcode = ws.outcode.data();
+  Eigen::Vector3d* const pv = scratch(ws.pv, nv);
+  unsigned char* const outcode = scratch(ws.outcode, nv);
   for (std::size_t i = 0; i < nv; ++i) {
     const Eigen::Vector3d r = mesh.vertices[i] - frame.origin;
     const Eigen::Vector3d p(r.dot(frame.u), r.dot(frame.v), r.dot(frame.n));
@@ -603,8 +1047,8 @@ PadContact contact_from_mesh(const Mesh& mesh, const PadFrame& frame, const PadS
         (p.y() < -G.l / 2 ? kBelowY : 0) | (p.y() > G.l / 2 ? kAboveY : 0) |
         (p.z() < zmin ? kBehind : 0));
   }
-  ws.gaps.assign(G.nodes(), kNaN);
-  double* const gaps = ws.gaps.data();
+  double* const gaps = scratch(ws.gaps, G.nodes());
+  std::fill_n(gaps, G.nodes(), kNaN);
   const double eps = 1e-12;
   for (const Eigen::Vector3i& tri : mesh.triangles) {
     if (outcode[tri[0]] & outcode[tri[1]] & outcode[tri[2]]) continue;

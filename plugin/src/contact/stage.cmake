@@ -5,9 +5,17 @@ target_sources(quadgrasp PRIVATE
   ${CMAKE_CURRENT_SOURCE_DIR}/src/contact/pad_contact.cpp
   ${CMAKE_CURRENT_SOURCE_DIR}/src/contact/stability.cpp
 )
+# The grid integration's per-node loops select between values computed for every node; GCC
+# vectorises them only when a square root need not set errno and a comparison or a division
+# of values never used may be computed (no trap). Neither changes any value computed.
+if(CMAKE_CXX_COMPILER_ID MATCHES "GNU|Clang")
+  set_source_files_properties(${CMAKE_CURRENT_SOURCE_DIR}/src/contact/pad_contact.cpp
+    PROPERTIES COMPILE_OPTIONS "-fno-math-errno;-fno-trapping-math")
+endif()
 
 qg_unit_test(contact_test src/contact/test/contact_test.cpp)
 qg_unit_test(pad_contact_test src/contact/test/pad_contact_test.cpp)
+qg_unit_test(pad_contact_reference_test src/contact/test/pad_contact_reference_test.cpp)
 qg_unit_test(stability_test src/contact/test/stability_test.cpp)
 
 # quadgrasp_contact: closed forms, reference integrals, Fig. 9 data, the stability index.

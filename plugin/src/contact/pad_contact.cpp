@@ -13,19 +13,21 @@
 // the components of the interpolated contact.
 //
 // Speed: the work per call is one ray-quadric intersection per node and a few dozen flops per
-// cell, in loops over all the nodes that the compiler vectorises (two nodes at a time with
-// SSE2: every value computed, then selected, without branches); the reductions (first touch,
-// the roots' range) use SSE2 directly. A patch's bounds are tested as linear forms along the
-// rays with a margin far above their rounding error, and left to patch_contains only within
-// it; a pad well inside its patch tests nothing per node. The cells in contact are taken a
-// stretch at a time (closed form, vectorised) and those on the contact's boundary by their
-// sign pattern (a template per pattern: straight-line code). Nothing is allocated per node or
-// cell (scratch buffers are reused per thread and never shrink); the regions' union-find runs
-// over runs of contact nodes, not over nodes; a passing input check builds no string (the
-// planner's hand fit makes tens of thousands of small calls). Each value is computed with the
-// same operations in the same order as the plain node-by-node formulation (test/
-// pad_contact_reference_test.cpp), so the results are bit for bit those of it (only the
-// region areas are summed in another order).
+// cell. The rays go a block of rows at a time through loops that the compiler vectorises (two
+// nodes at a time with SSE2: every value computed, then selected, without branches; for that
+// this file is compiled without errno for sqrt and without floating-point traps, which changes
+// no value); the reductions (first touch, a block's range of roots) use SSE2 directly. A
+// patch's bounds are tested as linear forms along the rays with a margin far above their
+// rounding error, and left to patch_contains only within it; a block of nodes well inside its
+// patch tests nothing per node, and a farther root is tested only where it may be taken. The
+// cells go a stretch of whole cells at a time (closed form, vectorised) and those on the
+// contact's boundary by their sign pattern (a template per pattern: straight-line code).
+// Nothing is allocated per node or cell (scratch buffers are reused per thread and never
+// shrink); the regions' union-find runs over runs of contact nodes, not over nodes; a passing
+// input check builds no string (the planner's hand fit makes tens of thousands of small
+// calls). Each value is computed with the same operations in the same order as the plain
+// node-by-node formulation (test/pad_contact_reference_test.cpp), so the results are bit for
+// bit those of it (only the region areas are summed in another order).
 #include "contact/contact.hpp"
 #include "contact/validate.hpp"
 
@@ -289,7 +291,7 @@ template <unsigned Pos>
 [[gnu::always_inline]] inline void add_clipped(Acc& a, const double x[3], const double y[3],
                                                const double s[3]) {
   constexpr int np = (Pos & 1) + (Pos >> 1 & 1) + (Pos >> 2 & 1);
-  auto cut = [&](int i, int j, double& cx, double& cy) {
+  auto cut = [&](int i, int j, double& cx, double& cy) {  // zero crossing on edge i-j
     const double t = s[i] / (s[i] - s[j]);
     cx = x[i] + t * (x[j] - x[i]);
     cy = y[i] + t * (y[j] - y[i]);
@@ -297,6 +299,7 @@ template <unsigned Pos>
   if constexpr (np == 3) {
     add_triangle(a, x, y, s);
   } else if constexpr (np == 1) {
+    // One positive vertex p (the negative ones m0 < m1): the triangle p, cut(p, m0), cut(p, m1).
     constexpr int p = Pos & 1 ? 0 : Pos & 2 ? 1 : 2;
     constexpr int m0 = p == 0 ? 1 : 0, m1 = p == 2 ? 1 : 2;
     double tx[3], ty[3], ts[3] = {s[p], 0.0, 0.0};
@@ -306,6 +309,7 @@ template <unsigned Pos>
     cut(p, m1, tx[2], ty[2]);
     add_triangle(a, tx, ty, ts);
   } else if constexpr (np == 2) {
+    // Two positive (p < q), one not (m): the quad p, q, cut(q, m), cut(p, m).
     constexpr int m = !(Pos & 1) ? 0 : !(Pos & 2) ? 1 : 2;
     constexpr int p = m == 0 ? 1 : 0, q = m == 2 ? 1 : 2;
     double qmx, qmy, pmx, pmy;
@@ -439,20 +443,74 @@ inline bool patch_contains(const QuadricPatch& p, const Eigen::Vector3d& x) {
 // Roots farther than this are left to patch_contains (no overflow in the forms below).
 constexpr double kTooFar = 1e200;
 
+// Rows of nodes per block of the patches' ray loops.
+constexpr int kBlockRows = 8;
+
+// Faces of a patch's bounds (below) as slack = p0 + px x + py y + pt t, positive inside.
+struct Faces {
+  int count = 0;
+  double p0[7], px[7], py[7], pt[7];
+};
+
+// The roots t[q] of a patch at the nodes (x[q], y[q]) against F faces: v[q] = t (ahead, on
+// the patch), +inf (not ahead, or off the patch) or -1 (a face within the margin). (A
+// template per face count, and loads before selects, a comparison per select: the loop is
+// vectorised.)
+template <int F>
+void test_roots(const Faces& faces, double mu0, double mu1, const double* x, const double* y,
+                const double* t, double* v, int N) {
+  double p0[F + 1], px[F + 1], py[F + 1], pt[F + 1];  // (local copies: not reloaded per node)
+  for (int c = 0; c < F; ++c) {
+    p0[c] = faces.p0[c];
+    px[c] = faces.px[c];
+    py[c] = faces.py[c];
+    pt[c] = faces.pt[c];
+  }
+  for (int q = 0; q < N; ++q) {
+    const double tq = t[q], xq = x[q], yq = y[q];
+    double sl = kInf;  // the least slack
+#pragma GCC unroll 8
+    for (int c = 0; c < F; ++c) {
+      const double s = p0[c] + px[c] * xq + py[c] * yq + pt[c] * tq;
+      sl = s < sl ? s : sl;
+    }
+    const double m = tq <= kTooFar ? mu0 + mu1 * tq : kNaN;
+    const double off = sl < -m ? kInf : -1.0;
+    const double on_or_off = sl > m ? tq : off;
+    v[q] = tq >= 0.0 ? on_or_off : kInf;
+  }
+}
+
+using TestRoots = void (*)(const Faces&, double, double, const double*, const double*,
+                          const double*, double*, int);
+constexpr TestRoots kTestRoots[8] = {test_roots<0>, test_roots<1>, test_roots<2>, test_roots<3>,
+                                     test_roots<4>, test_roots<5>, test_roots<6>, test_roots<7>};
+
+// The same for the roots of t that a patch's bounds cannot reject (kAllOn): t if ahead.
+void roots_ahead(const double* t, double* v, int N) {
+  for (int q = 0; q < N; ++q) {
+    const double tq = t[q];
+    v[q] = tq >= 0.0 ? tq : kInf;
+  }
+}
+
 // A patch's bounds (patch_contains) along the pad's rays o0 + x u + y v + t n, as linear forms
 // that are positive inside: slack = p0 + px x + py y + pt t for each of the box's six faces
 // (c_k - lo_k, hi_k - c_k with c = axes^T (p - center)) and for the plane (-m . (p - point)).
-// Evaluated so, a slack differs from the value patch_contains computes by a few dozen
-// rounding errors of its terms; margin(t) = mu0 + mu1 t is over a hundred times that. Beyond
-// the margin the slack's sign is patch_contains's answer; within it (a root on a face to about
-// 1e-12 m), or for bounds that are not finite, or huge, patch_contains itself is asked.
-// A face whose slack exceeds the margin over a whole row of nodes, for every root t >= 0 in
+// A slack's terms are at most amax (scale + 2 t) in size (amax: the largest entry of the axes
+// and the plane's normal, at least 1; scale: the 1-norms of o0, the centre, the plane's point,
+// and the pad's size), and both its evaluation here and patch_contains's own are within a few
+// dozen rounding errors of that of the exact value; margin(t) = 1e-12 amax (scale + 4 t) is
+// over a hundred times the sum. Beyond the margin the slack's sign is patch_contains's answer;
+// within it (a root on a face to about 1e-12 m), or for bounds that are not finite, or huge,
+// patch_contains itself is asked.
+// A face whose slack exceeds the margin over a whole block of nodes, for every root t >= 0 in
 // it, is not evaluated per node: a patch that the pad lies well inside costs nothing.
 struct PatchBounds {
   int forms = 0;
   double p0[7], px[7], py[7], pt[7];
   double mu0 = kNaN, mu1 = 0.0;  // NaN: every root is left to patch_contains
-  double x_lo = 0.0, x_hi = 0.0, y_lo = 0.0, y_hi = 0.0;  // the nodes' extent
+  double x_lo = 0.0, x_hi = 0.0;  // the nodes' extent along u
 
   PatchBounds(const QuadricPatch& p, const Eigen::Vector3d& o0, const PadFrame& f,
               const GridGeom& G) {
@@ -484,8 +542,6 @@ struct PatchBounds {
     mu1 = 4e-12 * amax;
     x_lo = G.x(0);
     x_hi = G.x(G.n);
-    y_lo = G.y(0);
-    y_hi = G.y(G.n);
   }
 
   void add(double a, double b, double c, double d) {
@@ -496,59 +552,56 @@ struct PatchBounds {
     ++forms;
   }
 
-  // The least slack at the nodes (x[q], y[q]) for their roots t[q], into slack: +inf where no
-  // face can be near (one beyond the margin at every node, for every root t >= 0, is not
-  // evaluated), NaN for a root too far (or for bounds left to patch_contains: mu0 NaN). Or,
-  // with slack not set: no root is ahead, or every root ahead is on the patch beyond doubt.
-  enum Slacks { kNoneAhead, kAllOn, kSet };
-  Slacks slacks(const double* x, const double* y, int N, const double* t, double* slack) const {
+  // The faces that may be within the margin of a root t[q] >= 0 at some node (each face's
+  // slack bounded over the nodes' extent and the roots' range): kPerNode with them in
+  // `near` (perhaps none, where the margin itself is undefined: bounds left to
+  // patch_contains, or a root too far), else no root ahead or every one on the patch.
+  enum Test { kNoneAhead, kAllOn, kPerNode };
+  Test faces(const double* x, const double* y, const double* t, int N, Faces& near) const {
     double t_lo, t_hi;
     range_ahead(t, N, t_lo, t_hi);
     if (!(t_lo <= t_hi)) return kNoneAhead;
+    const double y_lo = y[0], y_hi = y[N - 1];  // (the nodes in rows: y grows, x repeats)
     const double m = mu0 + mu1 * std::min(t_hi, kTooFar);
-    bool filled = false;
+    near.count = 0;
     for (int c = 0; c < forms; ++c) {
       const double a = p0[c], bx = px[c], by = py[c], bt = pt[c];
       const double least = a + std::min(bx * x_lo, bx * x_hi) + std::min(by * y_lo, by * y_hi) +
                            std::min(bt * t_lo, bt * std::min(t_hi, kTooFar));
       if (least > m) continue;
-      if (!filled) std::fill(slack, slack + N, kInf);
-      filled = true;
-      for (int q = 0; q < N; ++q) {
-        const double s = a + bx * x[q] + by * y[q] + bt * t[q], s0 = slack[q];
-        slack[q] = s < s0 ? s : s0;
-      }
+      near.p0[near.count] = a;
+      near.px[near.count] = bx;
+      near.py[near.count] = by;
+      near.pt[near.count] = bt;
+      ++near.count;
     }
-    if (!filled && m == m && t_hi <= kTooFar) return kAllOn;
-    if (!filled) std::fill(slack, slack + N, kInf);
-    if (t_hi > kTooFar)
-      for (int q = 0; q < N; ++q)
-        if (t[q] > kTooFar) slack[q] = kNaN;
-    return kSet;
+    return near.count == 0 && m == m && t_hi <= kTooFar ? kAllOn : kPerNode;
   }
+};
+
+// The nodes' x = G.x(i) over a block of kBlockRows rows (the same for every block), for a
+// grid and pad size.
+struct BlockX {
+  int n = -1;
+  double w = 0.0, l = 0.0;
+  std::vector<double> x;
 };
 
 // Scratch buffers, reused across calls on one thread. A public entry point fetches them once
 // and passes them down by reference: in a shared library every access to a thread_local is a
 // __tls_get_addr call, and GCC re-derived the address inside the cell loop (at each push_back),
 // which an opaque reference returned by a non-inlined function prevents.
-// The nodes' pad coordinates x = G.x(i), y = G.y(j) in the layout of the gaps, for a grid and
-// pad size.
-struct NodeCoords {
-  int n = -1;
-  double w = 0.0, l = 0.0;
-  std::vector<double> x, y;
-};
-
 struct Workspace {
-  std::vector<double> gaps, roots, sigma;
-  NodeCoords coords[2];                          // the last two grids' (hand fit, evaluation)
-  int coords_next = 0;                           // the one to replace
+  std::vector<double> gaps;                      // the node gaps, then their signed pressure
+  std::vector<double> roots;                     // a block's roots and their tests
+  BlockX block_x[2];                             // the last two grids' (hand fit, evaluation)
+  int block_x_next = 0;                          // the one to replace
+  std::vector<double> block_y;                   // a block's nodes' y
   std::vector<double> cell_f, cell_x, cell_y;    // per contact cell: force, pressure centroid
-  std::vector<int> label, parent;                // nodes' run labels; union-find over runs
+  std::vector<int> parent;                       // union-find over the runs
   std::vector<int> run_lo, run_hi;               // per run: its first and last column
   std::vector<int> row_runs;                     // per row of nodes: its first run
-  std::vector<double> full;                      // a row's cells as if wholly in contact
+  std::vector<double> full;                      // a stretch of whole cells' moments, int s^2
   std::vector<int> full_cells;                   // per run
   std::vector<double> part_area;                 // per run, then per component
   std::vector<QuadricOnPad> patch_rays;          // contact_from_patches' quadrics
@@ -570,31 +623,38 @@ T* scratch(std::vector<T>& v, std::size_t n) {
   return v.data();
 }
 
-// The nodes' pad coordinates (kept for the last two grids and pad sizes: the planner evaluates
-// one pad over and over, with the hand fit's grid and its own).
-const NodeCoords& node_coords(Workspace& ws, const GridGeom& G) {
-  for (const NodeCoords& c : ws.coords)
-    if (c.n == G.n && c.w == G.w && c.l == G.l) return c;
-  NodeCoords& c = ws.coords[ws.coords_next];
-  ws.coords_next ^= 1;
-  c.x.resize(G.nodes());
-  c.y.resize(G.nodes());
-  for (int j = 0; j <= G.n; ++j)
-    for (int i = 0; i <= G.n; ++i) {
-      c.x[G.id(i, j)] = G.x(i);
-      c.y[G.id(i, j)] = G.y(j);
-    }
-  c.n = G.n;
-  c.w = G.w;
-  c.l = G.l;
-  return c;
+// The nodes a block of rows at a time, in the layout of the gaps: f(q0, m, x, y) for nodes
+// q0 .. q0 + m - 1 with their pad coordinates x[q] = G.x(i), y[q] = G.y(j) (x kept for the
+// last two grids and pad sizes: the planner evaluates one pad over and over, with the hand
+// fit's grid and its own; y filled per block: a few kilobytes, not two arrays over the grid).
+template <class F>
+void for_blocks(Workspace& ws, const GridGeom& G, F&& f) {
+  const int n1 = G.n + 1, block = kBlockRows * n1, N = G.nodes();
+  BlockX* bx = nullptr;
+  for (BlockX& c : ws.block_x)
+    if (c.n == G.n && c.w == G.w && c.l == G.l) bx = &c;
+  if (!bx) {
+    bx = &ws.block_x[ws.block_x_next];
+    ws.block_x_next ^= 1;
+    bx->x.resize(block);
+    for (int r = 0; r < kBlockRows; ++r)
+      for (int i = 0; i <= G.n; ++i) bx->x[r * n1 + i] = G.x(i);
+    bx->n = G.n;
+    bx->w = G.w;
+    bx->l = G.l;
+  }
+  double* const y = scratch(ws.block_y, block);
+  for (int q0 = 0; q0 < N; q0 += block) {
+    const int m = std::min(block, N - q0);
+    for (int r = 0; r * n1 < m; ++r) std::fill_n(y + r * n1, n1, G.y(q0 / n1 + r));
+    f(q0, m, bx->x.data(), y);
+  }
 }
 
 // The four-triangle integrals of whole cells in contact in closed form, for the cells i0..i1
 // of a row (s0, s3: its rows of nodes below and above): force, first moments about the pad
-// centre, int s^2, and the pressure centroid. Computed for every cell of the row, two at a time
-// (the outputs restrict: the compiler could not otherwise tell that they do not overlap the
-// nodes); used for the cells that are whole.
+// centre, int s^2, and the pressure centroid; two cells at a time (the outputs restrict: the
+// compiler could not otherwise tell that they do not overlap the nodes).
 struct WholeCells {
   double kforce, kfx, kfy, kfss;  // cell area / 4, X^2 Y / 3, X Y^2 / 3, cell area / 48
   double X, yc;                   // half the cell width; the row's cell centre y
@@ -625,8 +685,9 @@ void whole_cells(const GridGeom G, const double* __restrict s0, const double* __
   }
 }
 
-// The integration of the node gaps (see the file comment). `gaps` has (n+1)^2 entries.
-PadContact integrate_gaps(const double* gaps, const PadFrame& frame, const PadSpec& pad,
+// The integration of the node gaps (see the file comment). `gaps` has (n+1)^2 entries; they are
+// overwritten with the signed pressure.
+PadContact integrate_gaps(double* gaps, const PadFrame& frame, const PadSpec& pad,
                           const ContactOptions& options, Workspace& ws) {
   const GridGeom G(pad, options.grid);
   const int n = G.n, n1 = n + 1, N = G.nodes();
@@ -645,10 +706,10 @@ PadContact integrate_gaps(const double* gaps, const PadFrame& frame, const PadSp
   const double g_min = refined_min_gap(gaps, G, kmin, d);
   out.gap_min = g_min;
 
-  // Signed pressure at the nodes (a miss counts as delta = -d: the contact ends between).
-  double* const sigma = scratch(ws.sigma, N);
+  // Signed pressure at the nodes (a miss counts as delta = -d: the contact ends between), in
+  // place of the gaps.
+  double* const sigma = gaps;
   double* const pressure = out.grid.pressure.data();
-  int* const label = scratch(ws.label, N);
   const double s_miss = -k * d;
   for (int q = 0; q < N; ++q) {
     const double g = gaps[q];
@@ -657,10 +718,10 @@ PadContact integrate_gaps(const double* gaps, const PadFrame& frame, const PadSp
     pressure[q] = s > 0 ? s : 0.0;
   }
 
-  // Regions: the positive nodes of a row form runs, labelled 0, 1, ... in row-major order
-  // (label[q], set for the positive nodes only); runs of adjacent rows that share a column are
-  // joined (4-connectivity) here, and the diagonal corners of cells with a positive centre in
-  // the cell loop. The union-find is over the few runs, not over every node.
+  // Regions: the positive nodes of a row form runs, labelled 0, 1, ... in row-major order;
+  // runs of adjacent rows that share a column are joined (4-connectivity) here, and the
+  // diagonal corners of cells with a positive centre in the cell loop. The union-find is over
+  // the few runs, not over every node.
   std::vector<int>& parent = ws.parent;
   std::vector<int>& run_lo = ws.run_lo;
   std::vector<int>& run_hi = ws.run_hi;
@@ -671,7 +732,6 @@ PadContact integrate_gaps(const double* gaps, const PadFrame& frame, const PadSp
   int ilo = n, ihi = 0, jlo = n, jhi = 0;  // bounding box of the positive nodes
   for (int j = 0, above = 0; j <= n; ++j) {  // above: the first run of row j - 1
     const double* const s = sigma + G.id(0, j);
-    int* const lab = label + G.id(0, j);
     const int first = static_cast<int>(parent.size());
     row_runs[j] = first;
     for (int i = 0; i <= n;) {
@@ -681,7 +741,6 @@ PadContact integrate_gaps(const double* gaps, const PadFrame& frame, const PadSp
       }
       const int run = static_cast<int>(parent.size()), i0 = i;
       while (i <= n && s[i] > 0) ++i;
-      std::fill(lab + i0, lab + i, run);
       parent.push_back(run);
       run_lo.push_back(i0);
       run_hi.push_back(i - 1);
@@ -719,13 +778,10 @@ PadContact integrate_gaps(const double* gaps, const PadFrame& frame, const PadSp
   double* const cell_f = scratch(ws.cell_f, max_cells);
   double* const cell_x = scratch(ws.cell_x, max_cells);
   double* const cell_y = scratch(ws.cell_y, max_cells);
-  // A stretch of whole cells in contact (whole_cells), from its first cell on.
-  double* const full_f = scratch(ws.full, 6 * static_cast<std::size_t>(row_cells));
-  double* const full_mx = full_f + row_cells;
+  // A stretch of whole cells in contact (whole_cells): their first moments and int s^2.
+  double* const full_mx = scratch(ws.full, 3 * static_cast<std::size_t>(row_cells));
   double* const full_my = full_mx + row_cells;
   double* const full_fss = full_my + row_cells;
-  double* const full_x = full_fss + row_cells;
-  double* const full_y = full_x + row_cells;
   std::size_t cells = 0;
 
   Acc total;
@@ -746,6 +802,13 @@ PadContact integrate_gaps(const double* gaps, const PadFrame& frame, const PadSp
     const double* const s3 = s0 + n1;
     int a = row_runs[j], b = row_runs[j + 1];
     const int a_end = row_runs[j + 1], b_end = row_runs[j + 2];
+    // The run of a positive node of this row (below) or the next (above), for the cells not
+    // wholly in contact, in column order.
+    int below = row_runs[j], above = row_runs[j + 1];
+    auto run_of = [&](int& run, int i) {
+      while (run_hi[run] < i) ++run;
+      return run;
+    };
     for (int i = ci0;;) {
       int f0 = ci1 + 1, f1 = ci1, run = -1;  // the next stretch of whole cells, f0 .. f1
       while (a < a_end && b < b_end) {
@@ -763,8 +826,8 @@ PadContact integrate_gaps(const double* gaps, const PadFrame& frame, const PadSp
         const double s[4] = {s0[i], s0[i + 1], s3[i + 1], s3[i]};
         const double smax = std::max(std::max(s[0], s[1]), std::max(s[2], s[3]));
         if (smax <= 0) continue;
-        const int id0 = G.id(i, j);
-        const int lab[4] = {label[id0], label[id0 + 1], label[id0 + 1 + n1], label[id0 + n1]};
+        const int lab[4] = {s[0] > 0 ? run_of(below, i) : -1, s[1] > 0 ? run_of(below, i + 1) : -1,
+                            s[2] > 0 ? run_of(above, i + 1) : -1, s[3] > 0 ? run_of(above, i) : -1};
         const double sc = 0.25 * (s[0] + s[1] + s[2] + s[3]);
         const unsigned mask = (s[0] > 0) | (s[1] > 0) << 1 | (s[2] > 0) << 2 | (s[3] > 0) << 3 |
                               (sc > 0) << 4;
@@ -782,19 +845,23 @@ PadContact integrate_gaps(const double* gaps, const PadFrame& frame, const PadSp
         ++cells;
       }
       if (run < 0) break;
-      // Whole cells f0 .. f1 in contact: the four-triangle integrals in closed form.
-      whole_cells(G, s0, s3, f0, f1, whole, full_f, full_mx, full_my, full_fss, full_x, full_y);
+      // Whole cells f0 .. f1 in contact: the four-triangle integrals in closed form (force
+      // and pressure centroid straight into the cells' list, kept where the force is > 0).
+      const std::size_t first = cells;
+      whole_cells(G, s0, s3, f0, f1, whole, cell_f + first, full_mx, full_my, full_fss,
+                  cell_x + first, cell_y + first);
       full_cells[run] += f1 - f0 + 1;  // corner 00 of each is in the run below
       for (int c = 0; c <= f1 - f0; ++c) {
-        if (full_f[c] <= 0) continue;
+        const double f = cell_f[first + c];
+        if (f <= 0) continue;
         total.area += cell_area;
-        total.force += full_f[c];
+        total.force += f;
         total.fx += full_mx[c];
         total.fy += full_my[c];
         total.fss += full_fss[c];
-        cell_f[cells] = full_f[c];
-        cell_x[cells] = full_x[c];
-        cell_y[cells] = full_y[c];
+        cell_f[cells] = f;
+        cell_x[cells] = cell_x[first + c];
+        cell_y[cells] = cell_y[first + c];
         ++cells;
       }
       i = f1 + 1;
@@ -843,7 +910,10 @@ PadContact contact_from_gaps(const std::vector<double>& gaps, const PadFrame& fr
     throw std::invalid_argument("contact_from_gaps: gaps must have (grid+1)^2 = " +
                                 std::to_string(G.nodes()) + " entries, got " +
                                 std::to_string(gaps.size()));
-  return integrate_gaps(gaps.data(), frame, pad, options, workspace());
+  Workspace& ws = workspace();
+  double* const copy = scratch(ws.gaps, gaps.size());
+  std::copy(gaps.begin(), gaps.end(), copy);
+  return integrate_gaps(copy, frame, pad, options, ws);
 }
 
 PadContact contact_from_quadric(const Quadric& quadric, const PadFrame& frame,
@@ -855,12 +925,13 @@ PadContact contact_from_quadric(const Quadric& quadric, const PadFrame& frame,
   const int N = G.nodes();
   const double backoff = options.backoff;
   const QuadricOnPad q(quadric, frame.origin - backoff * frame.n, frame);
-  const NodeCoords& xy = node_coords(ws, G);
   double* const gaps = scratch(ws.gaps, N);
-  double* const t0 = scratch(ws.roots, 2 * N);
-  double* const t1 = t0 + N;
-  q.roots(xy.x.data(), xy.y.data(), N, t0, t1);
-  for (int k = 0; k < N; ++k) gaps[k] = nearest_ahead(t0[k], t1[k]) - backoff;
+  double* const t0 = scratch(ws.roots, 2 * kBlockRows * (G.n + 1));
+  double* const t1 = t0 + kBlockRows * (G.n + 1);
+  for_blocks(ws, G, [&](int q0, int m, const double* x, const double* y) {
+    q.roots(x, y, m, t0, t1);
+    for (int k = 0; k < m; ++k) gaps[q0 + k] = nearest_ahead(t0[k], t1[k]) - backoff;
+  });
   return integrate_gaps(gaps, frame, pad, options, ws);
 }
 
@@ -880,27 +951,27 @@ PadContact contact_from_constriction(const Constriction& c, const PadFrame& fram
   const Eigen::Vector3d& m = c.plane_normal;
   const double s0 = m.dot(o0 - c.plane_point), sx = m.dot(frame.u), sy = m.dot(frame.v),
                sn = m.dot(frame.n);
-  const NodeCoords& xy = node_coords(ws, G);
-  const double* const x = xy.x.data();
-  const double* const y = xy.y.data();
   double* const gaps = scratch(ws.gaps, N);
-  double* const r1 = scratch(ws.roots, 4 * N);  // quadric 1's two roots per node, then 2's
-  double* const r2 = r1 + 2 * N;
-  q1.roots(x, y, N, r1, r1 + N);
-  q2.roots(x, y, N, r2, r2 + N);
-  for (int k = 0; k < N; ++k) {
-    // The nearest root t >= 0 that lies on its own quadric's side of the plane.
-    const double side0 = s0 + sx * x[k] + sy * y[k];
-    double best = kNaN;
-    for (int which = 0; which < 2; ++which)
-      for (int r = 0; r < 2; ++r) {
-        const double t = (which == 0 ? r1 : r2)[r * N + k];
-        if (!(t >= 0.0) || t >= best) continue;
-        const bool first_side = side0 + sn * t <= 0.0;
-        if (first_side == (which == 0)) best = t;
-      }
-    gaps[k] = best - options.backoff;
-  }
+  const int block = kBlockRows * (G.n + 1);
+  double* const r1 = scratch(ws.roots, 4 * block);  // quadric 1's two roots per node, then 2's
+  double* const r2 = r1 + 2 * block;
+  for_blocks(ws, G, [&](int q0, int nodes, const double* x, const double* y) {
+    q1.roots(x, y, nodes, r1, r1 + block);
+    q2.roots(x, y, nodes, r2, r2 + block);
+    for (int k = 0; k < nodes; ++k) {
+      // The nearest root t >= 0 that lies on its own quadric's side of the plane.
+      const double side0 = s0 + sx * x[k] + sy * y[k];
+      double best = kNaN;
+      for (int which = 0; which < 2; ++which)
+        for (int r = 0; r < 2; ++r) {
+          const double t = (which == 0 ? r1 : r2)[r * block + k];
+          if (!(t >= 0.0) || t >= best) continue;
+          const bool first_side = side0 + sn * t <= 0.0;
+          if (first_side == (which == 0)) best = t;
+        }
+      gaps[q0 + k] = best - options.backoff;
+    }
+  });
   return integrate_gaps(gaps, frame, pad, options, ws);
 }
 
@@ -931,96 +1002,107 @@ PadContact contact_from_patches(const std::vector<QuadricPatch>& patches, const 
     qs.emplace_back(p.quadric, o0, frame);
     bounds.emplace_back(p, o0, frame, G);
   }
-  const NodeCoords& xy = node_coords(ws, G);
-  const double* const x = xy.x.data();
-  const double* const y = xy.y.data();
-  // Per patch its roots at the nodes, the nearer first; then the best root so far at each node
-  // (+inf: none; -1: a root within the margin of a bound of its patch), the farther roots where
-  // they are needed, and the roots' slacks.
-  double* const roots = scratch(ws.roots, static_cast<std::size_t>(2 * np + 3) * N);
-  auto near_of = [&](int k) { return roots + static_cast<std::size_t>(2 * k) * N; };
-  double* const best = near_of(np);
-  double* const far_needed = best + N;
-  double* const slack = far_needed + N;
-  for (int k = 0; k < np; ++k) qs[k].roots<true>(x, y, N, near_of(k), near_of(k) + N);
   double* const gaps = scratch(ws.gaps, N);
-  if (np == 1) {
-    // One patch that every root ahead lies on beyond doubt (the common case: a pad well inside
-    // its surface): the nearer root if it is ahead, else the farther one.
-    const double* const near = near_of(0);
-    const double* const far = near + N;
-    if (bounds[0].slacks(x, y, N, near, slack) != PatchBounds::kSet &&
-        bounds[0].slacks(x, y, N, far, slack) != PatchBounds::kSet) {
-      for (int q = 0; q < N; ++q) {
-        const double tn = near[q], tf = far[q];
-        const double g_far = tf >= 0.0 ? tf - backoff : kNaN;
-        gaps[q] = tn >= 0.0 ? tn - backoff : g_far;
-      }
-      return integrate_gaps(gaps, frame, pad, options, ws);
-    }
-  }
-  std::fill(best, best + N, kInf);
-  for (int k = 0; k < np; ++k) {
-    double* const near = near_of(k);
-    double* const far = near + N;
-    // The nearest root t >= 0 on any patch that lies on that patch: per patch the nearer
-    // root when it is ahead and on the patch, else the farther one when it is (when the nearer
-    // one is, the farther one is not nearer than the best). Each root ahead gives t (on the
-    // patch), +inf (off it) or -1 (within the margin), and best keeps the least: -1 stays.
-    // (The loops are written to be vectorised: loads first, a comparison per select.)
-    const PatchBounds& b = bounds[k];
-    const double mu0 = b.mu0, mu1 = b.mu1;
-    if (b.slacks(x, y, N, near, slack) == PatchBounds::kSet) {
-      for (int q = 0; q < N; ++q) {
-        const double t = near[q], f = far[q], sl = slack[q], m = mu0 + mu1 * t, b0 = best[q];
-        const double off = sl < -m ? kInf : -1.0;
-        const double on_or_off = sl > m ? t : off;
-        const double v = t >= 0.0 ? on_or_off : kInf;
-        best[q] = v < b0 ? v : b0;
-        far_needed[q] = v >= kInf ? f : kNaN;
-      }
-    } else {  // every root ahead is on the patch
-      for (int q = 0; q < N; ++q) {
-        const double t = near[q], f = far[q], b0 = best[q];
-        const double v = t >= 0.0 ? t : kInf;
-        best[q] = v < b0 ? v : b0;
-        far_needed[q] = v >= kInf ? f : kNaN;
-      }
-    }
-    const PatchBounds::Slacks far_slacks = b.slacks(x, y, N, far_needed, slack);
-    if (far_slacks == PatchBounds::kSet) {
-      for (int q = 0; q < N; ++q) {
-        const double t = far_needed[q], sl = slack[q], m = mu0 + mu1 * t, b0 = best[q];
-        const double off = sl < -m ? kInf : -1.0;
-        const double on_or_off = sl > m ? t : off;
-        const double v = t >= 0.0 ? on_or_off : kInf;
-        best[q] = v < b0 ? v : b0;
-      }
-    } else if (far_slacks == PatchBounds::kAllOn) {
-      for (int q = 0; q < N; ++q) {
-        const double t = far_needed[q], b0 = best[q];
-        const double v = t >= 0.0 ? t : kInf;
-        best[q] = v < b0 ? v : b0;
-      }
-    }
-  }
-  for (int q = 0; q < N; ++q) {
-    const double t = best[q];
-    gaps[q] = t < kInf ? t - backoff : kNaN;
-  }
-  // A root within the margin of a bound: that node as patch_contains decides it.
-  for (int q = least(best, N) < 0.0 ? 0 : N; q < N; ++q) {
-    if (!(best[q] < 0.0)) continue;
-    const Eigen::Vector3d o = o0 + x[q] * frame.u + y[q] * frame.v;
-    double t_best = kNaN;
-    for (int k = 0; k < np; ++k)
-      for (const double t : {near_of(k)[q], near_of(k)[N + q]})
-        if (t >= 0.0 && !(t >= t_best) && patch_contains(patches[k], o + t * frame.n)) {
-          t_best = t;
-          break;
+  // A few rows of nodes at a time (their buffers stay in the first-level cache; a face of a
+  // patch's box is tested only in the blocks it may cut): per patch its roots at the block's
+  // nodes, the nearer first; the best root so far at each node (+inf: none; -1: a root within
+  // the margin of a bound of its patch); the farther roots where they are needed.
+  const int block = kBlockRows * (G.n + 1);
+  double* const roots = scratch(ws.roots, static_cast<std::size_t>(4 * np + 2) * block);
+  auto near_of = [&](int k) { return roots + static_cast<std::size_t>(2 * k) * block; };
+  double* const best = near_of(np);
+  double* const far_needed = best + block;
+  double* const tests = far_needed + block;
+  for_blocks(ws, G, [&](int q0, int m, const double* x, const double* y) {
+    double* const gap = gaps + q0;
+    for (int k = 0; k < np; ++k) qs[k].roots<true>(x, y, m, near_of(k), near_of(k) + block);
+    Faces faces;
+    if (np == 1) {
+      // One patch that every root ahead here lies on beyond doubt (the common case: a pad
+      // well inside its surface): the nearer root if it is ahead, else the farther one.
+      const double* const near = near_of(0);
+      const double* const far = near + block;
+      const PatchBounds& b = bounds[0];
+      if (b.faces(x, y, near, m, faces) != PatchBounds::kPerNode &&
+          b.faces(x, y, far, m, faces) != PatchBounds::kPerNode) {
+        for (int q = 0; q < m; ++q) {
+          const double tn = near[q], tf = far[q];
+          const double g_far = tf >= 0.0 ? tf - backoff : kNaN;
+          gap[q] = tn >= 0.0 ? tn - backoff : g_far;
         }
-    gaps[q] = t_best - backoff;
-  }
+        return;
+      }
+    }
+    // The nearest root t >= 0 on any patch that lies on that patch: per patch the nearer root
+    // when it is ahead and on the patch, else the farther one when it is. Each root tested
+    // gives t (ahead, on the patch), +inf (not ahead, or off it) or -1 (within the margin):
+    // first the nearer roots of every patch (on_near), then the farther ones of a patch where
+    // its nearer one is not taken and no patch's nearer root taken is nearer (on_far: +inf
+    // elsewhere; in a constriction few are left: blocks of nodes without any are skipped).
+    auto on_near = [&](int k) { return tests + static_cast<std::size_t>(2 * k) * block; };
+    auto on_far = [&](int k) { return on_near(k) + block; };
+    auto test = [&](const PatchBounds& b, const double* t, double* v) {
+      switch (b.faces(x, y, t, m, faces)) {
+        case PatchBounds::kNoneAhead:
+          std::fill_n(v, m, kInf);
+          break;
+        case PatchBounds::kAllOn:
+          roots_ahead(t, v, m);
+          break;
+        case PatchBounds::kPerNode:
+          kTestRoots[faces.count](faces, b.mu0, b.mu1, x, y, t, v, m);
+          break;
+      }
+    };
+    for (int k = 0; k < np; ++k) test(bounds[k], near_of(k), on_near(k));
+    std::copy_n(on_near(0), m, best);  // the least taken nearer root
+    for (int k = 1; k < np; ++k) {
+      const double* const v = on_near(k);
+      for (int q = 0; q < m; ++q) {
+        const double vq = v[q], b0 = best[q];
+        best[q] = vq < b0 ? vq : b0;
+      }
+    }
+    for (int k = 0; k < np; ++k) {
+      const double* const far = near_of(k) + block;
+      const double* const v = on_near(k);
+      for (int q = 0; q < m; ++q) {  // (loads first, a comparison per select: vectorised)
+        const double vq = v[q], f = far[q], b0 = best[q];
+        const double needed = vq >= kInf ? f : kNaN;
+        far_needed[q] = f > b0 ? kNaN : needed;
+      }
+      test(bounds[k], far_needed, on_far(k));
+    }
+    // In the order of the plain formulation, so that of two roots equal (+0 and -0) the same
+    // is kept: patch by patch, the nearer root, then the farther one.
+    std::fill_n(best, m, kInf);
+    for (int k = 0; k < np; ++k) {
+      const double* const vn = on_near(k);
+      const double* const vf = on_far(k);
+      for (int q = 0; q < m; ++q) {
+        const double a = vn[q], c = vf[q], b0 = best[q];
+        const double b1 = a < b0 ? a : b0;
+        best[q] = c < b1 ? c : b1;  // -1 stays: no root is < 0
+      }
+    }
+    for (int q = 0; q < m; ++q) {
+      const double t = best[q];
+      gap[q] = t < kInf ? t - backoff : kNaN;
+    }
+    // A root within the margin of a bound: that node as patch_contains decides it.
+    for (int q = least(best, m) < 0.0 ? 0 : m; q < m; ++q) {
+      if (!(best[q] < 0.0)) continue;
+      const Eigen::Vector3d o = o0 + x[q] * frame.u + y[q] * frame.v;
+      double t_best = kNaN;
+      for (int k = 0; k < np; ++k)
+        for (const double t : {near_of(k)[q], near_of(k)[block + q]})
+          if (t >= 0.0 && !(t >= t_best) && patch_contains(patches[k], o + t * frame.n)) {
+            t_best = t;
+            break;
+          }
+      gap[q] = t_best - backoff;
+    }
+  });
   return integrate_gaps(gaps, frame, pad, options, ws);
 }
 

@@ -7,7 +7,8 @@ target_sources(quadgrasp PRIVATE
 )
 # The grid integration's per-node loops select between values computed for every node; GCC
 # vectorises them only when a square root need not set errno and a comparison or a division
-# of values never used may be computed (no trap). Neither changes any value computed.
+# of values never used may be computed (no trap). Neither changes any value computed (and
+# without them the code computes the same, only slower).
 if(CMAKE_CXX_COMPILER_ID MATCHES "GNU|Clang")
   set_source_files_properties(${CMAKE_CURRENT_SOURCE_DIR}/src/contact/pad_contact.cpp
     PROPERTIES COMPILE_OPTIONS "-fno-math-errno;-fno-trapping-math")

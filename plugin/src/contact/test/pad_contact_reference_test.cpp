@@ -307,7 +307,8 @@ PadContact ref_integrate(const std::vector<double>& gaps, const PadFrame& frame,
           const double before = cell.area;
           add_clipped(cell, tx, ty, ts);
           const double added = cell.area - before;
-          if (added > 0) shares.emplace_back(s[c] > 0 ? id[c] : s[c2] > 0 ? id[c2] : any_pos, added);
+          const int owner = s[c] > 0 ? id[c] : s[c2] > 0 ? id[c2] : any_pos;
+          if (added > 0) shares.emplace_back(owner, added);
         }
       }
       if (cell.force <= 0) continue;
@@ -517,11 +518,14 @@ TEST(PadContactReference, PatchesMatchTheNodeByNodeFormulationBitForBit) {
       patches.push_back(boxed(q1, rng, X, c, layout == 2));
     } else {  // two quadrics split by a plane through the pad (a constriction), boxed or not
       const Quadric q2 = transformed(canonical(static_cast<int>(rng() % 8), rng), X);
-      const Vector3d m = X.linear() * Eigen::AngleAxisd(uniform(rng, -3.2, 3.2), Vector3d::UnitZ()) *
+      const Vector3d m = X.linear() *
+                         Eigen::AngleAxisd(uniform(rng, -3.2, 3.2), Vector3d::UnitZ()) *
                          Vector3d(1, 0, uniform(rng, -0.3, 0.3)).normalized();
-      const Vector3d point = X * Vector3d(uniform(rng, -0.004, 0.004), uniform(rng, -0.004, 0.004), 0);
+      const Vector3d point =
+          X * Vector3d(uniform(rng, -0.004, 0.004), uniform(rng, -0.004, 0.004), 0);
       for (int k = 0; k < 2; ++k) {
-        QuadricPatch p = layout == 3 ? QuadricPatch{} : boxed(k == 0 ? q1 : q2, rng, X, c, layout == 5);
+        QuadricPatch p =
+            layout == 3 ? QuadricPatch{} : boxed(k == 0 ? q1 : q2, rng, X, c, layout == 5);
         p.quadric = k == 0 ? q1 : q2;
         p.has_plane = true;
         p.plane_point = point;
@@ -532,8 +536,8 @@ TEST(PadContactReference, PatchesMatchTheNodeByNodeFormulationBitForBit) {
     const std::string what = "case " + std::to_string(it) + " layout " + std::to_string(layout) +
                              " grid " + std::to_string(c.options.grid);
     const PadContact got = contact_from_patches(patches, c.frame, c.pad, c.options);
-    const PadContact want =
-        ref_integrate(ref_gaps_patches(patches, c.frame, c.pad, c.options), c.frame, c.pad, c.options);
+    const PadContact want = ref_integrate(ref_gaps_patches(patches, c.frame, c.pad, c.options),
+                                          c.frame, c.pad, c.options);
     bad += compare(got, want, what);
     ++cases;
     contacts += want.status == ContactStatus::kOk;

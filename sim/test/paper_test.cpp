@@ -21,10 +21,12 @@ const std::string kObjects = std::string(QG_SOURCE_DIR) + "/models/objects/";
 
 bool is_constriction(GraspSurface s) { return s == GraspSurface::kHyperboloid || s == GraspSurface::kConstriction; }
 
-void print(const std::string& what, const TrialResult& r) {
-  std::printf("%-34s %s\n%34s reason %s, torque sustained %.4f N*m, torsion capacity %.4f N*m, grip %.1f N, "
+/// `r.max_disturbance_sustained` is a torque (N*m) under the torque ramp and an angle (rad)
+/// under the tilt.
+void print(const std::string& what, const TrialResult& r, const char* unit = "N*m") {
+  std::printf("%-34s %s\n%34s reason %s, sustained %.4f %s, torsion capacity %.4f N*m, grip %.1f N, "
               "contacts %d+%d, rtf %.1f\n",
-              what.c_str(), r.message.c_str(), "", to_string(r.failure_reason), r.max_disturbance_sustained,
+              what.c_str(), r.message.c_str(), "", to_string(r.failure_reason), r.max_disturbance_sustained, unit,
               r.torsion_capacity_nm, r.grip_force_n, r.pad_contacts[0], r.pad_contacts[1],
               r.sim_time_s / r.wall_time_s);
 }
@@ -123,8 +125,8 @@ TEST(Paper, TokkuriNeckHoldsAndOutlastsThePetBottleCap) {
   nq.mass_kg = 0.268;
   const TrialResult neck_tilt = run_trial(tilted(nq, 0));
   const TrialResult cap_tilt = run_trial(tilted(q, 0));
-  print("tokkuri neck, 10 N, tilt", neck_tilt);
-  print("PET bottle cap, 10 N, tilt", cap_tilt);
+  print("tokkuri neck, 10 N, tilt", neck_tilt, "rad");
+  print("PET bottle cap, 10 N, tilt", cap_tilt, "rad");
   ASSERT_EQ(neck_tilt.failure_reason, FailureReason::kNone) << neck_tilt.failure_message;
   ASSERT_EQ(cap_tilt.failure_reason, FailureReason::kNone) << cap_tilt.failure_message;
   ASSERT_TRUE(neck_tilt.slipped && cap_tilt.slipped);
@@ -133,8 +135,8 @@ TEST(Paper, TokkuriNeckHoldsAndOutlastsThePetBottleCap) {
   const TrialResult neck_mid = run_trial(tilted(nq, between));
   const TrialResult cap_mid = run_trial(tilted(q, between));
   std::printf("tilted to %.1f deg at 10 N:\n", between * 180 / M_PI);
-  print("  tokkuri neck", neck_mid);
-  print("  PET bottle cap", cap_mid);
+  print("  tokkuri neck", neck_mid, "rad");
+  print("  PET bottle cap", cap_mid, "rad");
   EXPECT_TRUE(neck_mid.held && !neck_mid.slipped) << neck_mid.message;
   EXPECT_TRUE(cap_mid.slipped) << cap_mid.message;
 

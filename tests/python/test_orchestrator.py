@@ -160,7 +160,9 @@ def test_bad_scripts_name_the_line_and_the_field(tmp_path):
 
 def _watch_sim_and_kill(stop, state, run, sig=signal.SIGKILL):
     """Send `sig` to the run's simulator when it is busy and one trial has finished (SIGKILL: it
-    dies; SIGSTOP: it hangs, heartbeats and all)."""
+    dies; SIGSTOP: it hangs, heartbeats and all). The trials hold long enough (60 s simulated,
+    1-2 s of wall time) for several of the simulator's heartbeats (every 0.5 s) to fall inside
+    the second one."""
     path = os.path.join(run, "results.jsonl")
     with PlannerClient(resend_s=1.0) as c:
         while not stop.is_set() and "killed" not in state:
@@ -177,7 +179,7 @@ def _watch_sim_and_kill(stop, state, run, sig=signal.SIGKILL):
 def test_a_killed_or_hung_simulator_is_restarted_and_the_run_goes_on(tmp_path, sig):
     script = write(tmp_path, "kill.yaml", """
         name: kill
-        trial: {grip_force_n: 10, hold_time_s: 40, max_sim_time_s: 80, disturb: none}
+        trial: {grip_force_n: 10, hold_time_s: 60, max_sim_time_s: 100, disturb: none}
         select:
           - best: constriction
         objects:

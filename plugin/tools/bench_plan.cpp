@@ -47,7 +47,7 @@ Json bench_planner(const std::string& models_dir, int runs, bool quick) {
   Json serial_by = Json::object(), serial_cached_by = Json::object(), ratio_by = Json::object();
   std::vector<double> cold_all, cached_all, serial_all, serial_cached_all, ratio_all;
   const int threads = planner_threads(PlannerSettings{}.threads);
-  std::vector<double> closed_us, ref_us, local_us, quad_us, mesh_us, index_us, handfit_ms;
+  std::vector<double> closed_us, ref_us, local_us, quad_us, in_plan_us, mesh_us, index_us, handfit_ms;
   std::printf("\nplanner (bundled objects, default settings: %d threads; medians of %d; baseline in the same run:\n"
               "serial = threads 1, the runs interleaved; x = serial_s / plan_s)\n", threads, runs);
   std::printf("%-15s %9s %10s %11s %7s %7s %12s %10s %9s %6s %11s\n", "object", "triangles", "plan_s", "cached_ms",
@@ -64,20 +64,24 @@ Json bench_planner(const std::string& models_dir, int runs, bool quick) {
     std::vector<double> cold, cached, cold1, cached1;
     // Default and serial interleaved, taking turns at going first, so that both meet the same
     // machine.
+    // (The default plans' contact_us, the pads' grid as timed inside the plan, are kept.)
+    std::vector<double> cu;
     const auto both = [&](bool no_cache, std::vector<double>& def, std::vector<double>& ser, double scale) {
       req.no_cache = serial.no_cache = no_cache;
       for (int i = 0; i < runs; ++i) {
         if (i % 2) ser.push_back(planner.plan(serial).total_ms * scale);
-        def.push_back(planner.plan(req).total_ms * scale);
+        const PlanResult d = planner.plan(req);
+        def.push_back(d.total_ms * scale);
+        for (const PlanCandidate& c : d.candidates)
+          if (c.contact_us > 0) cu.push_back(c.contact_us);
         if (!(i % 2)) ser.push_back(planner.plan(serial).total_ms * scale);
       }
     };
     both(true, cold, cold1, 1e-3);
     both(false, cached, cached1, 1.0);
-    std::vector<double> hf, cu;
+    std::vector<double> hf, qu;
     for (const PlanCandidate& c : r.candidates) {
       if (c.handfit_ms > 0) { hf.push_back(c.handfit_ms); handfit_ms.push_back(c.handfit_ms); }
-      if (c.contact_us > 0) cu.push_back(c.contact_us);
       if (c.status != CandidateStatus::kValid) continue;
       // Re-evaluate this candidate's two pads with each method (same pose), and the index.
       const PadSpec pad{req.settings.gripper.pad.width_m, req.settings.gripper.pad.length_m};
@@ -112,6 +116,13 @@ Json bench_planner(const std::string& models_dir, int runs, bool quick) {
           sink = sink + local_model_en(m);
         }
       }, 200));
+      // The general numeric e_n as the planner computes it: the pad grid on the candidate's
+      // bounded surface(s) (contact_from_patches, the area, force, centroid and regions too).
+      qu.push_back(time_us([&] {
+        for (int i = 0; i < 2; ++i)
+          sink = sink + contact_from_patches(c.surface_patches, pad_frame(c.X_OG, c.opening, i), pad, co).e_n;
+      }, reps));
+      quad_us.push_back(qu.back());
       mesh_us.push_back(time_us([&] {
         for (int i = 0; i < 2; ++i) sink = sink + contact_from_mesh(mesh, pad_frame(c.X_OG, c.opening, i), pad, co).e_n;
       }, reps));
@@ -119,7 +130,7 @@ Json bench_planner(const std::string& models_dir, int runs, bool quick) {
       for (const PadResult& p : c.pads) sc.push_back({p.point, p.normal, p.e_n});
       index_us.push_back(time_us([&] { sink = sink + stability_index(sc, r.com, r.rho, 0.5).q; }, reps));
     }
-    for (double v : cu) quad_us.push_back(v);
+    for (double v : cu) in_plan_us.push_back(v);
     const double mc = median(cold), mk = median(cached), ms = median(cold1), msk = median(cached1);
     cold_all.push_back(mc);
     cached_all.push_back(mk);
@@ -140,13 +151,18 @@ Json bench_planner(const std::string& models_dir, int runs, bool quick) {
   st.set("reference_integral", median(ref_us));
   st.set("local_model", median(local_us));
   st.set("numeric_quadric_grid", median(quad_us));
+  st.set("numeric_quadric_grid_in_plan", median(in_plan_us));
   st.set("numeric_mesh", median(mesh_us));
   st.set("index", median(index_us));
-  std::printf("\nstability_us per candidate (two pads, medians): closed form %.2f (%zu candidates with one), "
-              "reference integral %.1f, local model as planned %.1f, grid on the fitted quadric %.1f "
-              "(32 x 32, with the contact bookkeeping), grid on the mesh %.0f; stability index %.1f\n",
+  std::printf("\nstability_us per candidate (two pads, medians over the valid candidates, each method timed "
+              "alone on the same poses): closed form %.2f (%zu candidates with one), reference integral %.1f, "
+              "local model as planned %.1f, grid on the fitted surface(s) %.1f (%d x %d, as planned: the "
+              "default method), grid on the mesh %.0f; stability index %.1f\n"
+              "  the grid as timed inside the plans (contact_us, %d threads, each candidate once, cache "
+              "cold): %.1f\n",
               median(closed_us), closed_us.size(), median(ref_us), median(local_us), median(quad_us),
-              median(mesh_us), median(index_us));
+              PlannerSettings{}.contact_grid, PlannerSettings{}.contact_grid, median(mesh_us),
+              median(index_us), threads, median(in_plan_us));
   std::printf("handfit_ms per candidate (median over %zu fits): %.2f\n", handfit_ms.size(), median(handfit_ms));
   std::printf("plan_s (median over objects of the per-object medians): %.3f, worst %.3f; cached %.1f ms\n",
               median(cold_all), *std::max_element(cold_all.begin(), cold_all.end()), median(cached_all));

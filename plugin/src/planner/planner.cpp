@@ -617,6 +617,7 @@ PlanResult Planner::plan(const PlanRequest& request) {
     } else {
       it.patches = {patch_of(ss.surfaces[c.clusters[0]], *it.q1, bound_tol)};
     }
+    pc.surface_patches = it.patches;
 
     // First touch: the pads pressed from the widest opening onto the target surface(s) give the
     // width the object really has under the pads (a neck's flanks, not only its section).

@@ -122,6 +122,11 @@ struct PlanCandidate {
   StressModel stress_model = StressModel::kOther;
   int contact_condition = 0;       // 1 or 2 for a hyperbolic paraboloid, else 0
   std::array<PadResult, 2> pads;
+  /// The bounded surface(s) the pads press on (contact_from_patches' input; pads placed by
+  /// pad_frame(X_OG, opening, i)): the target cluster's quadric within its extents, or for a
+  /// constriction the two quadrics, each on its side of the common plane. Empty for a candidate
+  /// excluded before its surfaces were set up.
+  std::vector<QuadricPatch> surface_patches;
   double stability_index = 0.0;    // Q, m (docs/method.md)
   double mu_sum_e_n = 0.0;         // m
   double score = 0.0;              // ranking key (= stability_index)

@@ -4,9 +4,10 @@
 // surface is excluded (Fig. 3); bad requests throw with their messages; an object with no
 // usable surface gives an empty plan with its reason; on the bundled tokkuri no valid candidate
 // puts an arm link into the table (the floor check); on several threads the plan is exactly the
-// serial one.
+// serial one; a candidate's surface patches reproduce its pad contacts.
 #include "planner/planner.hpp"
 
+#include "handfit/handfit.hpp"
 #include "testing/shapes.hpp"
 
 #include <gtest/gtest.h>
@@ -395,6 +396,53 @@ TEST(Planner, ThreadsGiveTheSerialPlanExactly) {
       expect_same_plan(want, plan_fingerprint(r), std::string(name) + " on " + std::to_string(threads) + " threads");
     }
   }
+}
+
+// A valid candidate's surface patches, pressed again by the public contact_from_patches with
+// the plan's pad, depth, stiffness and grid at the fitted pose, give its pads' contact: the
+// patches are what the planner pressed, and nothing else entered its e_n. (Twins are left out:
+// their pads are the primary's, swapped, with the frame's u and v reversed.)
+TEST(Planner, SurfacePatchesReproduceThePadContacts) {
+  const Mesh loaded = load_mesh(std::string(QG_SOURCE_DIR) + "/models/objects/pet_bottle_2.ply");
+  std::vector<Eigen::Vector3d> v = loaded.vertices;
+  double zmin = INFINITY;
+  for (const auto& p : v) zmin = std::min(zmin, p.z());
+  for (auto& p : v) p.z() -= zmin;
+  const Mesh mesh = build_mesh(std::move(v), loaded.triangles, "pet_bottle_2");
+  Planner planner;
+  PlanRequest req;
+  req.mesh = &mesh;
+  const PlanResult r = planner.plan(req);
+  ASSERT_EQ(r.status, PlanStatus::kOk) << r.message;
+  const PlannerSettings& S = req.settings;
+  const PadSpec pad{S.gripper.pad.width_m, S.gripper.pad.length_m};
+  ContactOptions co;
+  co.depth = S.pad_depth;
+  co.stiffness = S.gripper.pad.stiffness_pa_per_m;
+  co.grid = S.contact_grid;
+  int checked[2] = {0, 0};  // one surface, two
+  for (const PlanCandidate& c : r.candidates) {
+    if (c.status != CandidateStatus::kValid || c.twin_of != 0) continue;
+    const bool two = c.surface == GraspSurface::kConstriction;
+    ASSERT_EQ(c.surface_patches.size(), two ? 2u : 1u) << "#" << c.id;
+    ++checked[two];
+    for (int i = 0; i < 2; ++i) {
+      const PadContact p = contact_from_patches(c.surface_patches, pad_frame(c.X_OG, c.opening, i), pad, co);
+      ASSERT_EQ(p.status, ContactStatus::kOk) << "#" << c.id << " pad " << i;
+      EXPECT_EQ(p.e_n, c.pads[i].e_n) << "#" << c.id << " pad " << i;
+      EXPECT_EQ(p.area, c.pads[i].area) << "#" << c.id << " pad " << i;
+      EXPECT_EQ(p.force, c.pads[i].force) << "#" << c.id << " pad " << i;
+      EXPECT_EQ(p.regions, c.pads[i].regions) << "#" << c.id << " pad " << i;
+    }
+  }
+  EXPECT_GT(checked[0], 0);
+  EXPECT_GT(checked[1], 0);
+  // An excluded candidate that got as far as its surfaces has them too; one stopped before
+  // (outside the stroke, under the table) has none.
+  bool some_excluded_with = false;
+  for (const PlanCandidate& c : r.candidates)
+    if (c.status != CandidateStatus::kValid && !c.surface_patches.empty()) some_excluded_with = true;
+  EXPECT_TRUE(some_excluded_with);
 }
 
 // The bundled tokkuri at the default placement, as quadgrasp_plan stands it (lowest point on

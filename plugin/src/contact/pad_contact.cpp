@@ -27,7 +27,8 @@
 // input check builds no string (the planner's hand fit makes tens of thousands of small
 // calls). Each value is computed with the same operations in the same order as the plain
 // node-by-node formulation (test/pad_contact_reference_test.cpp), so the results are bit for
-// bit those of it (only the region areas are summed in another order).
+// bit those of it (only e_n, which nothing else uses, and the region areas are summed in
+// another order).
 #include "contact/contact.hpp"
 #include "contact/validate.hpp"
 
@@ -597,7 +598,7 @@ struct Workspace {
   BlockX block_x[2];                             // the last two grids' (hand fit, evaluation)
   int block_x_next = 0;                          // the one to replace
   std::vector<double> block_y;                   // a block's nodes' y
-  std::vector<double> cell_f, cell_x, cell_y;    // per contact cell: force, pressure centroid
+  std::vector<double> cell_f, cell_x, cell_y;    // per contact cell: force, first moments
   std::vector<int> parent;                       // union-find over the runs
   std::vector<int> run_lo, run_hi;               // per run: its first and last column
   std::vector<int> row_runs;                     // per row of nodes: its first run
@@ -662,8 +663,7 @@ struct WholeCells {
 
 void whole_cells(const GridGeom G, const double* __restrict s0, const double* __restrict s3,
                  int i0, int i1, const WholeCells k, double* __restrict force,
-                 double* __restrict mx, double* __restrict my, double* __restrict fss,
-                 double* __restrict px, double* __restrict py) {
+                 double* __restrict mx, double* __restrict my, double* __restrict fss) {
   for (int i = i0; i <= i1; ++i) {
     // Corners 00, 10, 11, 01 (counter-clockwise): s[0] .. s[3] of the partial cells.
     const double a = s0[i], b = s0[i + 1], c = s3[i + 1], e = s3[i];
@@ -680,8 +680,6 @@ void whole_cells(const GridGeom G, const double* __restrict s0, const double* __
     mx[o] = fx + xc * f;
     my[o] = fy + k.yc * f;
     fss[o] = k.kfss * (sq + (t0 * t0 + t1 * t1 + t2 * t2 + t3 * t3));
-    px[o] = xc + fx / f;
-    py[o] = k.yc + fy / f;
   }
 }
 
@@ -779,9 +777,7 @@ PadContact integrate_gaps(double* gaps, const PadFrame& frame, const PadSpec& pa
   double* const cell_x = scratch(ws.cell_x, max_cells);
   double* const cell_y = scratch(ws.cell_y, max_cells);
   // A stretch of whole cells in contact (whole_cells): their first moments and int s^2.
-  double* const full_mx = scratch(ws.full, 3 * static_cast<std::size_t>(row_cells));
-  double* const full_my = full_mx + row_cells;
-  double* const full_fss = full_my + row_cells;
+  double* const full_fss = scratch(ws.full, static_cast<std::size_t>(row_cells));
   std::size_t cells = 0;
 
   Acc total;
@@ -834,30 +830,31 @@ PadContact integrate_gaps(double* gaps, const PadFrame& frame, const PadSpec& pa
         const Acc cell = kClippedCell[mask](s, sc, X, Y, lab, parent.data(), part_area);
         if (cell.force <= 0) continue;
         const double xc = G.x(i) + X;
+        const double mx = cell.fx + xc * cell.force, my = cell.fy + yc * cell.force;
         total.area += cell.area;
         total.force += cell.force;
-        total.fx += cell.fx + xc * cell.force;  // first moments about the pad centre
-        total.fy += cell.fy + yc * cell.force;
+        total.fx += mx;  // first moments about the pad centre
+        total.fy += my;
         total.fss += cell.fss;
         cell_f[cells] = cell.force;
-        cell_x[cells] = xc + cell.fx / cell.force;  // the cell's pressure centroid
-        cell_y[cells] = yc + cell.fy / cell.force;
+        cell_x[cells] = mx;
+        cell_y[cells] = my;
         ++cells;
       }
       if (run < 0) break;
       // Whole cells f0 .. f1 in contact: the four-triangle integrals in closed form (force
       // and pressure centroid straight into the cells' list, kept where the force is > 0).
       const std::size_t first = cells;
-      whole_cells(G, s0, s3, f0, f1, whole, cell_f + first, full_mx, full_my, full_fss,
-                  cell_x + first, cell_y + first);
+      whole_cells(G, s0, s3, f0, f1, whole, cell_f + first, cell_x + first, cell_y + first,
+                  full_fss);
       full_cells[run] += f1 - f0 + 1;  // corner 00 of each is in the run below
       for (int c = 0; c <= f1 - f0; ++c) {
         const double f = cell_f[first + c];
         if (f <= 0) continue;
         total.area += cell_area;
         total.force += f;
-        total.fx += full_mx[c];
-        total.fy += full_my[c];
+        total.fx += cell_x[first + c];
+        total.fy += cell_y[first + c];
         total.fss += full_fss[c];
         cell_f[cells] = f;
         cell_x[cells] = cell_x[first + c];
@@ -873,14 +870,23 @@ PadContact integrate_gaps(double* gaps, const PadFrame& frame, const PadSpec& pa
   out.area = total.area;
   out.force = total.force;
   out.centroid_P = Eigen::Vector2d(total.fx / total.force, total.fy / total.force);
+  // int r s = sum over the cells of f_c |p_c - centroid| = |m_c - f_c centroid| with m_c the
+  // cell's first moments: no division per cell. Summed in four lanes, (0 + 1) + (2 + 3), so that
+  // the additions do not wait on each other (e_n's last bits are thus not those of a sum in cell
+  // order; it enters nothing else here).
   const double cx = out.centroid_P.x(), cy = out.centroid_P.y();
-  for (std::size_t c = 0; c < cells; ++c) {  // the cells' distances (in cell_x), two at a time
-    const double dx = cell_x[c] - cx, dy = cell_y[c] - cy;
-    cell_x[c] = std::sqrt(dx * dx + dy * dy);
+  double lane[4] = {0.0, 0.0, 0.0, 0.0};
+  std::size_t c = 0;
+  for (; c + 4 <= cells; c += 4)
+    for (int l = 0; l < 4; ++l) {
+      const double dx = cell_x[c + l] - cx * cell_f[c + l], dy = cell_y[c + l] - cy * cell_f[c + l];
+      lane[l] += std::sqrt(dx * dx + dy * dy);
+    }
+  for (; c < cells; ++c) {
+    const double dx = cell_x[c] - cx * cell_f[c], dy = cell_y[c] - cy * cell_f[c];
+    lane[0] += std::sqrt(dx * dx + dy * dy);
   }
-  double moment = 0.0;
-  for (std::size_t c = 0; c < cells; ++c) moment += cell_f[c] * cell_x[c];
-  out.e_n = moment / total.force;
+  out.e_n = ((lane[0] + lane[1]) + (lane[2] + lane[3])) / total.force;
   // Pressure-weighted mean gap: g = g_min + d - s / k on the contact.
   const double z = g_min + d - total.fss / (k * total.force);
   out.centroid_O = frame.origin + out.centroid_P.x() * frame.u + out.centroid_P.y() * frame.v +

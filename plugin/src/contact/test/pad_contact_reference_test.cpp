@@ -4,7 +4,7 @@
 // the roots by the same polynomial in the node's coordinates and the nearest one ahead that
 // QuadricPatch::contains accepts; per node the signed pressure; per cell the four triangles,
 // clipped one by one; the regions by a union-find over the nodes. The results must be the
-// same bit for bit (the region areas, which are summed in another order, to 1e-12).
+// same bit for bit (e_n and the region areas, which are summed in another order, to 1e-12).
 // Random pads on random quadrics of every kind (CC2 saddles with two regions included), on
 // one unbounded patch, on patches whose box cuts the pad (faces through nodes too), on two
 // quadrics split by a plane (a constriction), pads pressed in deeper than the ray's backoff,
@@ -349,7 +349,8 @@ PadContact ref_integrate(const std::vector<double>& gaps, const PadFrame& frame,
 
 bool same_bits(double a, double b) { return std::memcmp(&a, &b, sizeof a) == 0; }
 
-// Every output field bit for bit (the region areas to 1e-12); returns the count of mismatches.
+// Every output field bit for bit (e_n and the region areas to 1e-12); returns the count of
+// mismatches.
 int compare(const PadContact& got, const PadContact& want, const std::string& what) {
   int bad = 0;
   auto check = [&](bool ok, const char* field) {
@@ -361,7 +362,10 @@ int compare(const PadContact& got, const PadContact& want, const std::string& wh
   check(got.status == want.status, "status");
   check(same_bits(got.area, want.area), "area");
   check(same_bits(got.force, want.force), "force");
-  check(same_bits(got.e_n, want.e_n), "e_n");
+  // e_n: the same cells' sum, but in four lanes and without the per-cell centroid (see
+  // integrate_gaps), so to rounding rather than bit for bit: 1e-12 of the pad's size (an e_n
+  // near 0, a symmetric contact, is a difference of nearly equal moments).
+  check(std::abs(got.e_n - want.e_n) <= 1e-12 * (want.grid.width + want.grid.length), "e_n");
   check(same_bits(got.gap_min, want.gap_min), "gap_min");
   for (int a = 0; a < 2; ++a) check(same_bits(got.centroid_P[a], want.centroid_P[a]), "centroid_P");
   for (int a = 0; a < 3; ++a) {

@@ -22,7 +22,9 @@ import pytest
 REPO = os.path.abspath(os.path.join(os.path.dirname(__file__), "..", ".."))
 sys.path.insert(0, os.path.join(REPO, "orchestrator"))
 
+import lcm  # noqa: E402
 import qgbus  # noqa: E402
+from quadgrasp import execute_status, heartbeat  # noqa: E402  (the LCM types)
 from qgorch.client import PlannerClient  # noqa: E402
 from qgorch.script import ScriptError, load_script  # noqa: E402
 
@@ -159,20 +161,45 @@ def test_bad_scripts_name_the_line_and_the_field(tmp_path):
 
 
 def _watch_sim_and_kill(stop, state, run, sig=signal.SIGKILL):
-    """Send `sig` to the run's simulator when it is busy and one trial has finished (SIGKILL: it
-    dies; SIGSTOP: it hangs, heartbeats and all). The trials hold long enough (60 s simulated,
-    1-2 s of wall time) for several of the simulator's heartbeats (every 0.5 s) to fall inside
-    the second one."""
+    """Send `sig` to the run's simulator as soon as its second trial starts holding (SIGKILL: it
+    dies; SIGSTOP: it hangs, heartbeats and all): the first trial's record is written and the
+    simulator announces the HOLD phase (execute_status). Triggered by the simulator's own phase
+    message, not by its heartbeats, so it does not depend on how fast the machine runs a trial;
+    the hold (60 s simulated) lasts long enough to be inside it."""
     path = os.path.join(run, "results.jsonl")
-    with PlannerClient(resend_s=1.0) as c:
+    lc = lcm.LCM()  # the private bus (LCM_DEFAULT_URL)
+    sim_pid, holding = [], []
+
+    def on_heartbeat(_channel, data):
+        try:
+            hb = qgbus.decode(heartbeat, data)
+        except ValueError:
+            return
+        if hb.role == "sim":
+            sim_pid[:] = [hb.pid]
+
+    def on_status(_channel, data):
+        try:
+            st = qgbus.decode(execute_status, data)
+        except ValueError:
+            return
+        if st.phase == execute_status.HOLD:
+            holding.append(st.request_id)
+
+    subs = [lc.subscribe(qgbus.channel("QG_HEARTBEAT"), on_heartbeat),
+            lc.subscribe(qgbus.channel("QG_EXECUTE_STATUS"), on_status)]
+    try:
         while not stop.is_set() and "killed" not in state:
-            done = len(records(run)) if os.path.exists(path) else 0
-            for _t, hb in list(c.heartbeats.values()):
-                if hb.role == "sim" and hb.busy and done == 1:
-                    os.kill(hb.pid, sig)
-                    state["killed"] = hb.current_request_id
-                    break
-            time.sleep(0.02)
+            lc.handle_timeout(20)
+            while holding and "killed" not in state:
+                request = holding.pop(0)
+                done = len(records(run)) if os.path.exists(path) else 0
+                if done == 1 and sim_pid:
+                    os.kill(sim_pid[0], sig)
+                    state["killed"] = request
+    finally:
+        for sub in subs:
+            lc.unsubscribe(sub)
 
 
 @pytest.mark.parametrize("sig", [signal.SIGKILL, signal.SIGSTOP], ids=["killed", "hung"])
@@ -195,7 +222,7 @@ def test_a_killed_or_hung_simulator_is_restarted_and_the_run_goes_on(tmp_path, s
     finally:
         stop.set()
         th.join(5)
-    assert "killed" in state, "the simulator was never seen busy twice"
+    assert "killed" in state, "the simulator's second trial was never seen holding"
     res = records(run)
     assert [r["key"] for r in res] == ["pet_bottle_2/best-constriction/r0", "pet_bottle_2/best-constriction/r1",
                                       "pet_bottle_2/best-constriction/r2"], res

@@ -411,7 +411,8 @@ def test_unreachable_placement(planned, client):
 
 def test_second_request_is_queued(planned, sim):
     """Two executes at once from two clients: one starts, the other is queued behind it;
-    both get their own result."""
+    both get their own result. (The trials hold 60 s simulated, 0.7 s of wall time on a fast
+    day: the second request, however late its thread, arrives while the first still runs.)"""
     clients = [sim_client(SIM_ID), sim_client(SIM_ID)]
     try:
         barrier = threading.Barrier(2)
@@ -419,13 +420,13 @@ def test_second_request_is_queued(planned, sim):
 
         def run(i):
             barrier.wait()
-            out[i] = tokkuri(clients[i], planned, hold_time_s=20, check=False)
+            out[i] = tokkuri(clients[i], planned, hold_time_s=60, max_sim_time_s=90, timeout=60, check=False)
 
         threads = [threading.Thread(target=run, args=(i,)) for i in range(2)]
         for th in threads:
             th.start()
         for th in threads:
-            th.join(60)
+            th.join(150)
         assert not any(th.is_alive() for th in threads), "an execute hung"
         for t in out:
             assert t.result.status == S.OK and t.result.held, t.result.message

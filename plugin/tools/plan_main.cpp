@@ -8,6 +8,8 @@
 #include "mesh/mesh.hpp"
 #include "planner/planner.hpp"
 
+#include <nlohmann/json.hpp>
+
 #include <cerrno>
 #include <cmath>
 #include <cstdio>
@@ -41,6 +43,9 @@ const char* kUsage =
     "                    up, and stood on the table (its lowest point at the table top)\n"
     "  --level MM        clustering error level in millimetres; repeatable (default 0.5 1 2 5)\n"
     "  --mu MU           friction coefficient (default 0.5)\n"
+    "  --mass KG         the object's mass for the lift check (valid grasps carry the weight\n"
+    "                    at the planned press); default: a bundled object's manifest mass,\n"
+    "                    else none; 0 = no lift check\n"
     "  --depth MM        pad depth past first touch in millimetres (default 2)\n"
     "  --method M        e_n from: auto | closed | quadric | mesh (default auto = quadric)\n"
     "  --gripper FILE    gripper description (default models/gripper.json)\n"
@@ -108,6 +113,8 @@ Json candidate_json(const PlanCandidate& c) {
   j.set("pads", pads);
   j.set("stability_index_m", c.stability_index);
   j.set("mu_sum_e_n_m", c.mu_sum_e_n);
+  j.set("lift_force_needed_n", c.lift_force_needed);  // 0: no lift check (no mass)
+  j.set("lift_margin", c.lift_margin);
   j.set("clearance_m", std::isfinite(c.clearance) ? Json(c.clearance) : Json(nullptr));
   j.set("collision_flags", c.collision_flags);
   j.set("reachable", c.reachable);
@@ -148,6 +155,25 @@ std::string row(const char* label, const PlanCandidate* c) {
   return s.str();
 }
 
+// The manifest's mass of a bundled object (a file of models/objects listed in its manifest), else
+// 0. A manifest that cannot be read is an error, not a silent "no mass".
+double manifest_mass(const std::string& models_dir, const std::string& path) {
+  const fs::path dir = fs::path(models_dir) / "objects";
+  std::error_code ec;
+  if (!fs::equivalent(fs::path(path).parent_path(), dir, ec)) return 0.0;
+  const fs::path mpath = dir / "manifest.json";
+  std::ifstream in(mpath);
+  if (!in) return 0.0;
+  try {
+    const nlohmann::json man = nlohmann::json::parse(in);
+    for (const auto& o : man)
+      if (o.value("file", "") == fs::path(path).filename().string()) return o.at("mass_kg").get<double>();
+  } catch (const std::exception& e) {
+    throw std::runtime_error(mpath.string() + ": " + e.what());
+  }
+  return 0.0;
+}
+
 }  // namespace
 
 int main(int argc, char** argv) {
@@ -158,6 +184,7 @@ int main(int argc, char** argv) {
   char up = 'z';
   bool quiet = false;
   PlannerSettings settings;
+  double mass = -1;  // < 0: the manifest's
   std::vector<double> levels;
   if (const char* e = std::getenv("QG_MODELS_DIR")) models_dir = e;
   for (int i = 1; i < argc; ++i) {
@@ -185,6 +212,9 @@ int main(int argc, char** argv) {
       const double mm = parse_number(a, value(a));
       if (!(mm > 0)) usage_error("--level must be positive (millimetres), got " + std::to_string(mm));
       levels.push_back(mm / 1000.0);
+    } else if (a == "--mass") {
+      mass = parse_number(a, value(a));
+      if (!(mass >= 0)) usage_error("--mass must be >= 0 kg (0 = no lift check), got " + std::to_string(mass));
     } else if (a == "--mu") {
       settings.friction_mu = parse_number(a, value(a));
     } else if (a == "--depth") {
@@ -251,6 +281,7 @@ int main(int argc, char** argv) {
       PlanRequest req;
       req.mesh = &mesh;
       req.settings = settings;
+      req.settings.object_mass_kg = mass >= 0 ? mass : manifest_mass(models_dir, path);
       const PlanResult r = planner.plan(req);
       const PlanCandidate* best_convex = nullptr;
       const PlanCandidate* best_cons = nullptr;
@@ -282,6 +313,7 @@ int main(int argc, char** argv) {
       for (std::size_t i = 0; i < r.stage_names.size(); ++i) st.set(r.stage_names[i], r.stage_ms[i]);
       o.set("stage_ms", st);
       o.set("com_m", vec3(r.com));
+      o.set("object_mass_kg", req.settings.object_mass_kg);  // 0: no lift check
       o.set("rho_m", r.rho);
       Json lv = Json::array(), cp = Json::array();
       for (std::size_t i = 0; i < r.error_levels.size(); ++i) {

@@ -174,6 +174,8 @@ int main(int argc, char** argv) {
     PlanRequest pr;
     pr.mesh = &mesh;
     pr.settings.friction_mu = mu;
+    // The lift check with the trial's own mass (the simulator's default density when none).
+    pr.settings.object_mass_kg = mass_properties(mesh, TrialRequest{}.density_kg_m3, mass > 0 ? mass : 0.0).mass;
     const bool side = std::isfinite(side_z);
     PlanResult plan;
     PlanCandidate side_candidate;

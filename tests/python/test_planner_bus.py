@@ -95,6 +95,28 @@ def test_load_plan_three_objects(client):
         assert nonwhite(img[:260, :290]) > 0.05 * 260 * 290, "cluster panel is empty"
 
 
+def test_the_loaded_mass_sets_the_lift_check(client):
+    """object_load's mass is the weight the planner's valid grasps must carry at the planned
+    press (docs/method.md section 7): the same mesh loaded heavy and light plans differently,
+    not from one cache entry, and the heavy plan's lost candidates say why."""
+    plans = {}
+    for oid, mass in (("pb_light", 0.001), ("pb_heavy", 3.0)):
+        st = client.load(oid, uri="objects/pet_bottle_2.ply", mass_kg=mass)
+        assert st.status == S.OK and abs(st.mass_kg - mass) < 1e-12, st.message
+        plans[oid] = client.plan(oid, settings(include_excluded=True, **FAST))
+        assert plans[oid].status == S.OK, plans[oid].message
+    light, heavy = plans["pb_light"], plans["pb_heavy"]
+    assert light.mesh_hash == heavy.mesh_hash and not heavy.cached
+    assert 0 < heavy.num_valid < light.num_valid, (heavy.num_valid, light.num_valid)
+    valid_light = {c.candidate_id for c in light.candidates if c.status == quadgrasp.grasp_candidate.VALID}
+    lost = [c for c in heavy.candidates if c.candidate_id in valid_light and
+            c.status != quadgrasp.grasp_candidate.VALID]
+    assert len(lost) == light.num_valid - heavy.num_valid
+    for c in lost:
+        assert c.status == quadgrasp.grasp_candidate.EXCLUDED_UNSTABLE, c.reason
+        assert "cannot carry its weight at the planned press" in c.reason and "3000 g" in c.reason, c.reason
+
+
 def test_bus_log_written_and_decoded(daemon, tmp_path):
     log = tmp_path / "bus.lcmlog"
     logger = subprocess.Popen(["lcm-logger", "-q", "-f", str(log)],

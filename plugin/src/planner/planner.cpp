@@ -57,6 +57,8 @@ namespace {
 
 using Clock = std::chrono::steady_clock;
 
+constexpr double kGravity = 9.81;  // m/s^2, as the simulator's sim/config/physics.json
+
 std::string num(double v, int precision = 4) {
   std::ostringstream o;
   o.precision(precision);
@@ -82,6 +84,8 @@ void PlannerSettings::validate() const {
   require(std::isfinite(friction_mu) && friction_mu >= 0 && friction_mu <= 5, "friction_mu", friction_mu,
           "must be in [0, 5]");
   require(finite_positive(grip_force) && grip_force <= 1e4, "grip_force", grip_force, "must be in (0, 1e4] N");
+  require(std::isfinite(object_mass_kg) && object_mass_kg >= 0 && object_mass_kg <= 1e4, "object_mass_kg",
+          object_mass_kg, "must be in [0, 1e4] kg (0 = no lift check)");
   require(static_cast<int>(stress_method) >= 0 && static_cast<int>(stress_method) <= 3, "stress_method",
           static_cast<int>(stress_method), "must be 0..3");
   require(finite_positive(approach_margin) && approach_margin <= 0.05, "approach_margin", approach_margin,
@@ -758,6 +762,24 @@ PlanResult Planner::plan(const PlanRequest& request) {
     if (!st.force_closure) {
       return Exclusion{CandidateStatus::kUnstable, "no force closure (mu = " + num(S.friction_mu) + ")"};
     }
+    if (S.object_mass_kg > 0) {
+      // The lift margin (docs/method.md section 7; checked last, in postcheck): each pad's
+      // elliptic limit surface (5) with
+      // the weight across the grasp axis shared by the two pads' friction and its torque about
+      // the grasp axis (the line through the pressure centroids) by their torsion, in
+      // proportion to e_n: F_need = sqrt((W_t / 2 mu)^2 + (T / mu (e_1 + e_2))^2).
+      const Eigen::Vector3d weight = -S.object_mass_kg * kGravity * plane_n;
+      const Eigen::Vector3d mid = 0.5 * (pc.pads[0].point + pc.pads[1].point);
+      const Eigen::Vector3d axis = (pc.pads[1].point - pc.pads[0].point).normalized();
+      const double torque = std::abs((obj->com - mid).cross(weight).dot(axis));
+      const double across = (weight - weight.dot(axis) * axis).norm();
+      const double e_sum = pc.pads[0].e_n + pc.pads[1].e_n;
+      const double mu = S.friction_mu;
+      const double need = std::hypot(across / (2 * mu), e_sum > 0 ? torque / (mu * e_sum) : INFINITY);
+      const double have = std::min({pc.pads[0].force, pc.pads[1].force, G.grip.max_force_n});
+      pc.lift_force_needed = need;
+      pc.lift_margin = need > 0 ? have / need : INFINITY;
+    }
     return std::nullopt;
   };
 
@@ -861,6 +883,15 @@ PlanResult Planner::plan(const PlanRequest& request) {
         return;
       }
     }
+    // The lift check, last: a grasp that passes everything else but cannot carry the weight.
+    if (S.object_mass_kg > 0 && !(pc.lift_margin >= 1.0)) {
+      const double have = std::min({pc.pads[0].force, pc.pads[1].force, G.grip.max_force_n});
+      exclude(CandidateStatus::kUnstable, "cannot carry its weight at the planned press: the pads give " +
+                                              num(have, 3) + " N, carrying " + num(S.object_mass_kg * 1e3, 4) +
+                                              " g needs " + num(pc.lift_force_needed, 3) +
+                                              " N per pad (lift margin " + num(pc.lift_margin, 2) + ")");
+      return;
+    }
   };
 
   // Runs body(i, items[i]) for the listed items on the threads; an exception is kept with its
@@ -934,6 +965,8 @@ PlanResult Planner::plan(const PlanRequest& request) {
     pc.contact_condition = t.contact_condition;
     pc.stability_index = t.stability_index;
     pc.mu_sum_e_n = t.mu_sum_e_n;
+    pc.lift_force_needed = t.lift_force_needed;
+    pc.lift_margin = t.lift_margin;
     pc.score = t.score;
     pc.twin_of = t.id;
     it.ex = p.fit_ex;

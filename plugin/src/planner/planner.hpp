@@ -50,6 +50,10 @@ struct PlannerSettings {
   double pad_depth = 0.002;        // m, the pad pressed past first touch
   double friction_mu = 0.5;
   double grip_force = 1.0;         // N, for the per-contact torque numbers
+  /// The object's mass, kg: > 0 adds the lift check (a valid grasp's pads, at the planned press
+  /// and at most the gripper's force, carry the weight with their friction: lift_margin >= 1,
+  /// docs/method.md section 7); 0 = no check (the mass is unknown).
+  double object_mass_kg = 0.0;
   StressMethod stress_method = StressMethod::kAuto;  // auto = numeric on the fitted quadric(s)
   GripperModel gripper = default_gripper();
   ArmModel arm = pa10_default();
@@ -129,6 +133,11 @@ struct PlanCandidate {
   std::vector<QuadricPatch> surface_patches;
   double stability_index = 0.0;    // Q, m (docs/method.md)
   double mu_sum_e_n = 0.0;         // m
+  /// With settings.object_mass_kg: the pad force (each) that carrying the weight needs at this
+  /// grasp, N, and the lift margin min(pad force at the press, gripper force) / that (< 1:
+  /// excluded as unstable); 0 when not checked.
+  double lift_force_needed = 0.0;
+  double lift_margin = 0.0;
   double score = 0.0;              // ranking key (= stability_index)
   double clearance = 0.0;          // m, palm/fingers to the object and to the table
   /// Largest difference between the mesh's and the fitted surface's first-touch gap under a pad

@@ -3,7 +3,8 @@ target_sources(quadgrasp PRIVATE ${CMAKE_CURRENT_SOURCE_DIR}/src/planner/planner
 qg_unit_test(planner_test src/planner/test/planner_test.cpp)
 
 add_executable(quadgrasp_plan ${CMAKE_CURRENT_SOURCE_DIR}/tools/plan_main.cpp ${CMAKE_CURRENT_SOURCE_DIR}/tools/json.cpp)
-target_link_libraries(quadgrasp_plan PRIVATE quadgrasp)
+find_package(nlohmann_json 3.2 REQUIRED)  # the bundled objects' manifest (their masses)
+target_link_libraries(quadgrasp_plan PRIVATE quadgrasp nlohmann_json::nlohmann_json)
 target_compile_options(quadgrasp_plan PRIVATE ${QG_WARNINGS})
 target_compile_definitions(quadgrasp_plan PRIVATE QG_MODELS_DIR="${PROJECT_SOURCE_DIR}/models")
 

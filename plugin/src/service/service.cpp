@@ -298,6 +298,7 @@ struct Object {
   std::string hash;
   double friction = 0.0;        // 0 = default
   double mass = 0.0, volume = 0.0;
+  double lift_mass = 0.0;        // the planner's lift check: mass, or 0 (open mesh, no mass given)
   Eigen::Vector3d com = Eigen::Vector3d::Zero();
   quadgrasp::object_status status;  // the reply it was loaded with (request fields blank)
   std::shared_ptr<const MergeTree> tree;  // made on the first snapshot that needs clusters
@@ -518,6 +519,8 @@ quadgrasp::object_status PlannerService::load(const quadgrasp::object_load& r) {
     obj.volume = mesh_volume(mesh);
     const double density = r.density_kg_m3 == 0 ? 1000.0 : r.density_kg_m3;
     obj.mass = r.mass_kg > 0 ? r.mass_kg : density * obj.volume;
+    // The lift check needs a weight that means something: given, or of a closed mesh's volume.
+    obj.lift_mass = r.mass_kg > 0 || mesh.report.closed() ? obj.mass : 0.0;
     if (!mesh.report.closed()) warnings.push_back("open or non-manifold mesh: centre of mass from the surface");
 
     st.status = Status::OK;
@@ -647,13 +650,15 @@ quadgrasp::grasp_plan PlannerService::plan(const quadgrasp::plan_request& r) {
     try {
       settings = settings_from_message(r.settings, impl_->defaults);
       if (r.settings.friction_mu == 0 && obj->friction > 0) settings.friction_mu = obj->friction;
+      settings.object_mass_kg = obj->lift_mass;
     } catch (const PlanError& e) {
       throw Refusal{Status::ERROR_BAD_REQUEST, e.what()};
     }
-    // The cache key: mesh, every setting as sent (utime cleared), the object's friction.
+    // The cache key: mesh, every setting as sent (utime cleared), the object's friction and mass.
     quadgrasp::planner_settings key_settings = r.settings;
     key_settings.utime = 0;
-    const std::string key = obj->hash + "|" + encode_to_string(key_settings) + "|" + num(obj->friction, 17);
+    const std::string key = obj->hash + "|" + encode_to_string(key_settings) + "|" + num(obj->friction, 17) +
+                            "|" + num(obj->lift_mass, 17);
     std::shared_ptr<PlanEntry> entry = r.no_cache ? nullptr : impl_->find_plan(key);
     const bool cached = entry != nullptr;
     if (!entry) {

@@ -130,6 +130,61 @@ TEST(Planner, StressMethodsAgreeOnASphereWithItsExactContact) {
   EXPECT_NEAR(e[2], en_exact, 0.01 * en_exact);           // the mesh itself
 }
 
+// The lift check (settings.object_mass_kg): on a sphere every grasp axis passes (nearly)
+// through the centre of mass, so the weight has no torque about it and each pad's friction
+// carries half the weight's component across the axis: F_need = m g |a x z| / (2 mu). Heavy
+// enough, the horizontal grasps cannot carry it at the planned press and are excluded, naming
+// the forces; without a mass nothing is checked and the same grasps are valid.
+TEST(Planner, LiftCheckNeedsTheWeightsShareOfFrictionOnASphere) {
+  const double R = 0.02;
+  const testing::Soup s = testing::sphere(R, 4000);
+  const Mesh mesh = build_mesh(s.vertices, s.triangles, "sphere");
+  Planner planner;
+  PlanRequest req;
+  req.mesh = &mesh;
+  req.settings = fast_settings();
+  req.settings.support_plane = false;
+  req.settings.check_reach = false;
+  const PlanResult free = planner.plan(req);
+  ASSERT_GT(free.valid, 0) << free.message;
+  for (const PlanCandidate& c : free.candidates) {
+    EXPECT_EQ(c.lift_margin, 0.0);
+    EXPECT_EQ(c.lift_force_needed, 0.0);
+  }
+  const Eigen::Vector3d up = req.settings.X_WO.linear().transpose() * Eigen::Vector3d::UnitZ();
+  for (const double mass : {0.5, 20.0}) {
+    req.settings.object_mass_kg = mass;
+    const PlanResult r = planner.plan(req);
+    ASSERT_EQ(r.candidates.size(), free.candidates.size());
+    int checked = 0, heavy = 0;
+    for (std::size_t i = 0; i < r.candidates.size(); ++i) {
+      const PlanCandidate& c = r.candidates[i];
+      const PlanCandidate& f = free.candidates[i];
+      if (f.status != CandidateStatus::kValid) {
+        EXPECT_EQ(c.status, f.status) << "#" << c.id;  // nothing else changes
+        continue;
+      }
+      ++checked;
+      const Eigen::Vector3d axis = (c.pads[1].point - c.pads[0].point).normalized();
+      const double want = mass * 9.81 * axis.cross(up).norm() / (2 * req.settings.friction_mu);
+      EXPECT_NEAR(c.lift_force_needed, want, 0.02 * want + 1e-6) << "#" << c.id;
+      const double have = std::min(c.pads[0].force, c.pads[1].force);
+      EXPECT_NEAR(c.lift_margin, have / c.lift_force_needed, 1e-9 * c.lift_margin) << "#" << c.id;
+      if (c.lift_margin >= 1) {
+        EXPECT_EQ(c.status, CandidateStatus::kValid) << "#" << c.id << ": " << c.reason;
+      } else {
+        ++heavy;
+        EXPECT_EQ(c.status, CandidateStatus::kUnstable) << "#" << c.id;
+        EXPECT_NE(c.reason.find("cannot carry its weight at the planned press"), std::string::npos) << c.reason;
+        EXPECT_NE(c.reason.find("lift margin"), std::string::npos) << c.reason;
+      }
+    }
+    EXPECT_GT(checked, 0);
+    if (mass < 1) EXPECT_EQ(heavy, 0) << "half a kilogram on a 2 mm press of about 20 N";
+    else EXPECT_GT(heavy, 0) << "20 kg needs up to 196 N per pad";
+  }
+}
+
 TEST(Planner, TableExcludesApproachesFromBelow) {
   const Mesh mesh = snowman();
   Planner planner;
@@ -267,6 +322,12 @@ TEST(Planner, BadRequestsThrowWithTheirMessages) {
   r = req;
   r.settings.threads = 65;
   expect_plan_error(r, "threads must be in 0..64");
+  r = req;
+  r.settings.object_mass_kg = -0.2;
+  expect_plan_error(r, "object_mass_kg must be in [0, 1e4] kg (0 = no lift check), got -0.2");
+  r = req;
+  r.settings.object_mass_kg = NAN;
+  expect_plan_error(r, "object_mass_kg must be in [0, 1e4] kg");
 }
 
 // Every field of a plan but the timing ones (handfit_ms, contact_us, index_us, stage_ms,

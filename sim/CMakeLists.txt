@@ -39,6 +39,7 @@ qg_sim_test(pad_sampler_test)
 qg_sim_test(sanity_test)
 qg_sim_test(paper_test)
 qg_sim_test(executor_test)
+qg_sim_test(lift_check_test)
 
 # The command line's bad-input contract (exit 2, one-line errors).
 add_test(NAME sim_trial_cli_bad_input

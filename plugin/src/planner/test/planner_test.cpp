@@ -15,6 +15,7 @@
 #include <algorithm>
 #include <cmath>
 #include <cstdio>
+#include <map>
 #include <regex>
 #include <sstream>
 #include <string>
@@ -156,10 +157,12 @@ TEST(Planner, LiftCheckNeedsTheWeightsShareOfFrictionOnASphere) {
     req.settings.object_mass_kg = mass;
     const PlanResult r = planner.plan(req);
     ASSERT_EQ(r.candidates.size(), free.candidates.size());
+    std::map<int, const PlanCandidate*> free_by_id;  // (the candidates are in rank order)
+    for (const PlanCandidate& f : free.candidates) free_by_id[f.id] = &f;
     int checked = 0, heavy = 0;
-    for (std::size_t i = 0; i < r.candidates.size(); ++i) {
-      const PlanCandidate& c = r.candidates[i];
-      const PlanCandidate& f = free.candidates[i];
+    for (const PlanCandidate& c : r.candidates) {
+      ASSERT_EQ(free_by_id.count(c.id), 1u) << "#" << c.id;
+      const PlanCandidate& f = *free_by_id[c.id];
       if (f.status != CandidateStatus::kValid) {
         EXPECT_EQ(c.status, f.status) << "#" << c.id;  // nothing else changes
         continue;

@@ -35,7 +35,7 @@ def main():
         sys.exit(f"plan_table: quadgrasp_plan failed: {out.stderr}")
     doc = json.loads(out.stdout)
     manifest = {m["name"]: m for m in json.loads((ROOT / "models/objects/manifest.json").read_text())}
-    rows, counts, verdicts, no_cons = [], [], [], []
+    rows, counts, verdicts, no_cons, lifted = [], [], [], [], []
     for o in doc:
         name = o["name"]
         has = bool(manifest[name]["constrictions"])
@@ -49,6 +49,11 @@ def main():
             verdict = "yes (no valid convex)"
         if has and not bc:
             no_cons.append(name)
+            # The best constriction grasp that only the lift check excludes, if any.
+            heavy = [c for c in o["candidates"] if c["surface"] in ("hyperboloid", "constriction")
+                     and "cannot carry its weight" in c["reason"]]
+            if heavy:
+                lifted.append((name, bx, max(heavy, key=lambda c: c["stability_index_m"]), o["object_mass_kg"]))
         rows.append([name, "yes" if has else "no", *describe(bx), *describe(bc), verdict])
         g, v = o["generated"], o["valid"]
         counts.append([name, *(f"{g[t]}/{v[t]}" for t in ("ellipsoid", "cylinder", "hyperboloid", "constriction")),
@@ -60,7 +65,8 @@ def main():
         "default settings: levels 0.5, 1, 2, 5 mm; pad depth 2 mm; mu = 0.5; the bundled gripper;",
         "each object standing at the PA10's default placement, table included). Areas are per pad",
         "in cm2, e_n per pad in mm, the stability index in mm (N m per N of grip force; see",
-        "docs/method.md). \"z\" is the grasp point's height above the object's base.",
+        "docs/method.md). \"z\" is the grasp point's height above the object's base. The lift check",
+        "(docs/method.md, section 7) uses the manifest's masses.",
         "",
         "| object | constriction in the model | best convex | area cm2 | e_n mm | index mm "
         "| best constriction | area cm2 | e_n mm | index mm | constriction ranks higher |",
@@ -81,10 +87,18 @@ def main():
     lines.append(f"On the {len(verdicts)} objects with a constriction and a valid grasp of both kinds, the best "
                  f"constriction grasp outranks the best convex one on {len(held)}: {', '.join(held) or 'none'}"
                  + (f"; {', '.join(no_cons)} (constriction in the model) got no valid constriction grasp." if no_cons else "."))
-    if not_held:
+    if not_held or lifted:
         lines.append("")
         lines.append("Where it does not, with the numbers:")
         lines.append("")
+        for n, bx, bc, mass in lifted:
+            lines.append(f"- **{n}**: its constriction grasps would be valid but cannot carry its {mass * 1e3:.0f} g at "
+                         f"the planned press (the lift check). The best of them, {bc['surface']} index "
+                         f"{bc['stability_index_m'] * 1e3:.2f} mm (pad area {bc['pads'][0]['area_m2'] * 1e4:.2f} cm2, "
+                         f"e_n {bc['pads'][0]['e_n_m'] * 1e3:.2f} mm), "
+                         + (f"is below the best convex {bx['surface']}, {bx['stability_index_m'] * 1e3:.2f} mm, "
+                            "anyway; " if bx and bx["stability_index_m"] > bc["stability_index_m"] else "")
+                         + f"{bc['reason'].split(': ', 1)[1]}.")
         for n, bx, bc in not_held:
             lines.append(f"- **{n}**: convex {bx['surface']} index {bx['stability_index_m'] * 1e3:.2f} mm "
                          f"(pad area {bx['pads'][0]['area_m2'] * 1e4:.2f} cm2, e_n {bx['pads'][0]['e_n_m'] * 1e3:.2f} mm) "
@@ -105,7 +119,9 @@ def main():
         "  body's near-full-pad contact gives (7-8.3 mm, up to 6 cm2): the pad's size caps e_n, so on",
         "  the bottles the two kinds are close and the ranking goes either way.",
         "- PET bottle 1's constriction is the short neck under the cap ring (the manifest notes it",
-        "  is too short for a finger): small contacts, lower e_n.",
+        "  is too short for a finger): small contacts, lower e_n, and at the planned 2 mm press too",
+        "  little force to carry the full bottle (the lift check; docs/sim_sweep.md, where the",
+        "  simulator drops four of them while lifting).",
         "- Objects with a constriction but no valid constriction grasp: " + (", ".join(n for n in no_cons) or "none") + ".",
         "  The cat's neck hyperboloids are excluded: the pads or fingers hit its head after the hand",
         "  fit, its clusters do not reach both contact points, or the pads cannot seat.",

@@ -43,6 +43,46 @@ def approach(c):
     return "from above" if z < -0.9 else "from below" if z > 0.9 else "horizontal" if abs(z) < 0.1 else "oblique"
 
 
+def plot(rows, names, path):
+    """Each grasp's lift margin (log scale) on its object's row: held (green) or dropped (red),
+    hollow where the lift check excludes it; the check's threshold at 1."""
+    import matplotlib
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+    fig, ax = plt.subplots(figsize=(8, 3.6), dpi=110)
+    for k, n in enumerate(names):
+        mine = [r for r in rows if r["object"] == n]
+        for held in (True, False):
+            pts = [r for r in mine if r["held"] == held]
+            if not pts:
+                continue
+            # a small fixed spread per candidate id, so that equal margins stay visible
+            ys = [k + ((r["id"] * 37) % 11 - 5) * 0.05 for r in pts]
+            ax.scatter([max(r["margin"], 1e-2) for r in pts], ys, s=22,
+                       facecolors=["none" if not r["passes_check"] else ("tab:green" if held else "tab:red")
+                                   for r in pts],
+                       edgecolors="tab:green" if held else "tab:red", linewidths=1.2,
+                       label=("held" if held else "dropped while lifting"))
+    ax.axvline(1.0, color="0.3", lw=1, ls="--")
+    ax.text(1.05, len(names) - 0.5, "lift check: margin >= 1", fontsize=8, color="0.3", va="top")
+    ax.set_xscale("log")
+    ax.set_yticks(range(len(names)))
+    ax.set_yticklabels(names, fontsize=8)
+    ax.set_ylim(-0.7, len(names) - 0.3)
+    ax.set_xlabel("lift margin from the plan: pad force at the 2 mm press / force carrying the weight needs")
+    handles, labels = ax.get_legend_handles_labels()
+    seen = {}
+    for h, lab in zip(handles, labels):
+        seen.setdefault(lab, h)
+    ax.legend(seen.values(), [f"{k} (hollow: excluded by the check)" if k == "held" else k for k in seen],
+              fontsize=8, loc="lower left")
+    ax.set_title("Every grasp valid without the lift check, through the simulator (lift and hold)", fontsize=9)
+    fig.tight_layout()
+    path.parent.mkdir(parents=True, exist_ok=True)
+    fig.savefig(path)
+    plt.close(fig)
+
+
 def main():
     ap = argparse.ArgumentParser()
     ap.add_argument("--trial", default=str(ROOT / "build/sim/quadgrasp_sim_trial"))
@@ -124,6 +164,9 @@ def main():
                      f"{r['planned_pad_force_n']:.2f} N | {r['needed_pad_force_n']:.2f} N | {r['margin']:.2f} | "
                      f"{sim} | {r['sim_grip_n']:.2f} N |")
     lines += ["", "(sim grip: the fingers' force at the end of the trial, 0 when the object was dropped.)", ""]
+    picture = Path(a.out).parent / "images" / "sim_sweep_margin.png"
+    plot(rows, names, picture)
+    lines[2:2] = [f"![lift margin against the simulator's outcome](images/{picture.name})", ""]
     Path(a.out).write_text("\n".join(lines))
     print(f"sim_sweep: {len(rows)} trials, {sum(r['held'] for r in rows)} held; wrote {a.out} and {a.json} ({wall:.0f} s)")
 

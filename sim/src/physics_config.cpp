@@ -1,10 +1,8 @@
 #include "physics_config.hpp"
 
-#include <nlohmann/json.hpp>
+#include "common/strict_json.hpp"
 
 #include <cmath>
-#include <fstream>
-#include <set>
 #include <sstream>
 
 namespace quadgrasp::sim {
@@ -19,74 +17,14 @@ std::string num(double v) {
   return s.str();
 }
 
-class Reader {
- public:
-  explicit Reader(std::string source) : source_(std::move(source)) {}
-  [[noreturn]] void fail(const std::string& key, const std::string& what) const {
-    throw PhysicsConfigError(source_ + ": " + key + " " + what);
-  }
-  void check_keys(const json& obj, const std::string& prefix,
-                  std::initializer_list<const char*> allowed) const {
-    std::set<std::string> ok(allowed.begin(), allowed.end());
-    ok.insert("note");
-    ok.insert("sources");
-    for (auto it = obj.begin(); it != obj.end(); ++it) {
-      if (ok.count(it.key()) == 0) {
-        std::string list;
-        for (const char* a : allowed) list += (list.empty() ? "" : ", ") + std::string(a);
-        fail(prefix + it.key(), "is not a known key (expected one of: " + list + ")");
-      }
-    }
-  }
-  const json& section(const json& root, const std::string& key,
-                      std::initializer_list<const char*> allowed) const {
-    if (!root.contains(key)) fail(key, "is missing (expected an object)");
-    const json& s = root.at(key);
-    if (!s.is_object()) fail(key, "must be an object, got " + std::string(s.type_name()));
-    check_keys(s, key + ".", allowed);
-    return s;
-  }
-  double number(const json& obj, const std::string& prefix, const std::string& key) const {
-    if (!obj.contains(key)) fail(prefix + key, "is missing (expected a number)");
-    const json& v = obj.at(key);
-    if (!v.is_number()) fail(prefix + key, "must be a number, got " + v.dump());
-    return v.get<double>();
-  }
-  int integer(const json& obj, const std::string& prefix, const std::string& key) const {
-    const double d = number(obj, prefix, key);
-    if (!obj.at(key).is_number_integer()) fail(prefix + key, "must be an integer, got " + num(d));
-    return obj.at(key).get<int>();
-  }
-  template <int N>
-  Eigen::Matrix<double, N, 1> vec(const json& obj, const std::string& prefix,
-                                  const std::string& key) const {
-    if (!obj.contains(key)) fail(prefix + key, "is missing (expected " + std::to_string(N) + " numbers)");
-    const json& v = obj.at(key);
-    if (!v.is_array() || v.size() != N)
-      fail(prefix + key, "must be an array of " + std::to_string(N) + " numbers, got " + v.dump());
-    Eigen::Matrix<double, N, 1> out;
-    for (int i = 0; i < N; ++i) {
-      if (!v[i].is_number()) fail(prefix + key, "must hold numbers only, got " + v.dump());
-      out[i] = v[i].get<double>();
-    }
-    return out;
-  }
-  std::array<double, 7> arr7(const json& obj, const std::string& prefix, const std::string& key) const {
-    const Eigen::Matrix<double, 7, 1> v = vec<7>(obj, prefix, key);
-    std::array<double, 7> a{};
-    for (int i = 0; i < 7; ++i) a[i] = v[i];
-    return a;
-  }
-  std::string text(const json& obj, const std::string& prefix, const std::string& key) const {
-    if (!obj.contains(key)) fail(prefix + key, "is missing (expected a string)");
-    const json& v = obj.at(key);
-    if (!v.is_string()) fail(prefix + key, "must be a string, got " + v.dump());
-    return v.get<std::string>();
-  }
+using Reader = strict_json::Reader<PhysicsConfigError>;
 
- private:
-  std::string source_;
-};
+std::array<double, 7> arr7(const Reader& r, const json& obj, const std::string& prefix, const std::string& key) {
+  const Eigen::Matrix<double, 7, 1> v = r.vec<7>(obj, prefix, key);
+  std::array<double, 7> a{};
+  for (int i = 0; i < 7; ++i) a[i] = v[i];
+  return a;
+}
 
 void positive(const std::string& src, const std::string& key, double v) {
   if (!(std::isfinite(v) && v > 0))
@@ -166,19 +104,10 @@ void PhysicsConfig::validate(const std::string& src) const {
 }
 
 PhysicsConfig load_physics_config(const std::string& path) {
-  std::ifstream in(path);
-  if (!in) throw PhysicsConfigError(path + ": cannot open the physics config file");
-  json root;
-  try {
-    root = json::parse(in);
-  } catch (const json::exception& e) {
-    throw PhysicsConfigError(path + ": not valid JSON (" + e.what() +
-                             "); note that NaN and Infinity are not JSON numbers");
-  }
-  const Reader r(path);
-  if (!root.is_object()) r.fail("(top level)", "must be a JSON object");
-  r.check_keys(root, "", {"format", "time_step_s", "gravity_m_s2", "solver", "contact", "pad", "arm",
-                          "gripper", "table", "motion"});
+  const Reader r(path, {"note", "sources"});
+  const nlohmann::json root = r.parse_file("physics config file", {"format", "time_step_s", "gravity_m_s2", "solver",
+                                                                  "contact", "pad", "arm", "gripper", "table",
+                                                                  "motion"});
   const std::string format = r.text(root, "", "format");
   if (format != "quadgrasp-sim-physics-1")
     r.fail("format", "must be \"quadgrasp-sim-physics-1\", got \"" + format + "\"");
@@ -219,9 +148,9 @@ PhysicsConfig load_physics_config(const std::string& path) {
   c.pad.aligned_cross_fraction = r.number(p, "pad.", "aligned_cross_fraction");
   const json& a = r.section(root, "arm", {"link_mass_kg", "link_radius_m", "max_torque_nm",
                                           "position_gain_1_s", "max_joint_speed_rad_s", "drive"});
-  c.arm.link_mass_kg = r.arr7(a, "arm.", "link_mass_kg");
-  c.arm.link_radius_m = r.arr7(a, "arm.", "link_radius_m");
-  c.arm.max_torque_nm = r.arr7(a, "arm.", "max_torque_nm");
+  c.arm.link_mass_kg = arr7(r, a, "arm.", "link_mass_kg");
+  c.arm.link_radius_m = arr7(r, a, "arm.", "link_radius_m");
+  c.arm.max_torque_nm = arr7(r, a, "arm.", "max_torque_nm");
   c.arm.position_gain_1_s = r.number(a, "arm.", "position_gain_1_s");
   c.arm.max_joint_speed_rad_s = r.number(a, "arm.", "max_joint_speed_rad_s");
   c.arm.drive = r.text(a, "arm.", "drive");

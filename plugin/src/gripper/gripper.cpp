@@ -1,12 +1,9 @@
 #include "gripper/gripper.hpp"
 
-#include <nlohmann/json.hpp>
+#include "common/strict_json.hpp"
 
 #include <cmath>
 #include <cstdio>
-#include <fstream>
-#include <initializer_list>
-#include <set>
 
 namespace quadgrasp {
 namespace {
@@ -35,70 +32,7 @@ void require_finite(const std::string& source, const std::string& key, double v)
   if (!std::isfinite(v)) throw GripperError(source + ": " + key + " must be finite, got " + num(v));
 }
 
-// --- JSON readers --------------------------------------------------------------------------
-
-class Reader {
- public:
-  explicit Reader(std::string source) : source_(std::move(source)) {}
-
-  [[noreturn]] void fail(const std::string& key, const std::string& what) const {
-    throw GripperError(source_ + ": " + key + " " + what);
-  }
-
-  const json& section(const json& root, const std::string& key,
-                      std::initializer_list<const char*> allowed) const {
-    if (!root.contains(key)) fail(key, "is missing (expected an object)");
-    const json& s = root.at(key);
-    if (!s.is_object()) fail(key, "must be an object, got " + std::string(s.type_name()));
-    check_keys(s, key + ".", allowed);
-    return s;
-  }
-
-  void check_keys(const json& obj, const std::string& prefix,
-                  std::initializer_list<const char*> allowed) const {
-    std::set<std::string> ok(allowed.begin(), allowed.end());
-    for (auto it = obj.begin(); it != obj.end(); ++it) {
-      if (ok.count(it.key()) == 0) {
-        std::string list;
-        for (const char* a : allowed) list += (list.empty() ? "" : ", ") + std::string(a);
-        fail(prefix + it.key(), "is not a known key (expected one of: " + list + ")");
-      }
-    }
-  }
-
-  double number(const json& obj, const std::string& prefix, const std::string& key) const {
-    if (!obj.contains(key)) fail(prefix + key, "is missing (expected a number)");
-    const json& v = obj.at(key);
-    if (!v.is_number()) fail(prefix + key, "must be a number, got " + std::string(v.type_name()));
-    return v.get<double>();
-  }
-
-  Eigen::Vector3d vec3(const json& obj, const std::string& prefix, const std::string& key) const {
-    if (!obj.contains(key)) fail(prefix + key, "is missing (expected 3 numbers)");
-    const json& v = obj.at(key);
-    if (!v.is_array() || v.size() != 3)
-      fail(prefix + key, "must be an array of 3 numbers, got " + v.dump());
-    Eigen::Vector3d out;
-    for (int i = 0; i < 3; ++i) {
-      if (!v[i].is_number())
-        fail(prefix + key + "[" + std::to_string(i) + "]",
-             "must be a number, got " + std::string(v[i].type_name()));
-      out[i] = v[i].get<double>();
-    }
-    return out;
-  }
-
-  std::string text(const json& obj, const std::string& prefix, const std::string& key,
-                   const std::string& fallback) const {
-    if (!obj.contains(key)) return fallback;
-    const json& v = obj.at(key);
-    if (!v.is_string()) fail(prefix + key, "must be a string, got " + std::string(v.type_name()));
-    return v.get<std::string>();
-  }
-
- private:
-  std::string source_;
-};
+using Reader = strict_json::Reader<GripperError>;
 
 }  // namespace
 
@@ -161,28 +95,18 @@ bool operator==(const GripperModel& a, const GripperModel& b) {
 }
 
 GripperModel load_gripper(const std::string& path) {
-  std::ifstream in(path);
-  if (!in) throw GripperError(path + ": cannot open the gripper file");
-  json root;
-  try {
-    root = json::parse(in);
-  } catch (const json::exception& e) {  // parse_error, or out_of_range on overflow (1e999)
-    throw GripperError(path + ": not valid JSON (" + e.what() +
-                       "); note that NaN and Infinity are not JSON numbers");
-  }
   const Reader r(path);
-  if (!root.is_object()) r.fail("(top level)", "must be a JSON object");
-  r.check_keys(root, "", {"format", "name", "frame_G", "note", "palm", "finger", "pad", "stroke",
-                          "grip", "approach", "flange"});
-  const std::string format = r.text(root, "", "format", "");
+  const nlohmann::json root = r.parse_file("gripper file", {"format", "name", "frame_G", "note", "palm", "finger",
+                                                           "pad", "stroke", "grip", "approach", "flange"});
+  const std::string format = r.text_or(root, "", "format", "");
   if (format != "quadgrasp-gripper-1")
     r.fail("format", "must be \"quadgrasp-gripper-1\", got \"" + format + "\"");
 
   GripperModel m;
-  m.name = r.text(root, "", "name", "");
+  m.name = r.text_or(root, "", "name", "");
   const json& palm = r.section(root, "palm", {"size_m", "center_m", "sources", "note"});
-  m.palm.size_m = r.vec3(palm, "palm.", "size_m");
-  m.palm.center_m = r.vec3(palm, "palm.", "center_m");
+  m.palm.size_m = r.vec<3>(palm, "palm.", "size_m");
+  m.palm.center_m = r.vec<3>(palm, "palm.", "center_m");
   const json& finger = r.section(
       root, "finger",
       {"thickness_m", "width_m", "length_m", "tip_extension_m", "sources", "note"});
@@ -197,7 +121,7 @@ GripperModel load_gripper(const std::string& path) {
   m.pad.length_m = r.number(pad, "pad.", "length_m");
   m.pad.thickness_m = r.number(pad, "pad.", "thickness_m");
   m.pad.stiffness_pa_per_m = r.number(pad, "pad.", "stiffness_pa_per_m");
-  m.pad.material = r.text(pad, "pad.", "material", "");
+  m.pad.material = r.text_or(pad, "pad.", "material", "");
   const json& stroke =
       r.section(root, "stroke", {"min_opening_m", "max_opening_m", "sources", "note"});
   m.stroke.min_opening_m = r.number(stroke, "stroke.", "min_opening_m");

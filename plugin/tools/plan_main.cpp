@@ -151,7 +151,11 @@ std::string row(const char* label, const PlanCandidate* c) {
   if (c->contact_condition) s << ", CC" << c->contact_condition;
   s << ") area " << fmt(c->pads[0].area * 1e4, 2) << "/" << fmt(c->pads[1].area * 1e4, 2) << " cm2, e_n "
     << fmt(c->pads[0].e_n * 1e3, 2) << "/" << fmt(c->pads[1].e_n * 1e3, 2) << " mm, index "
-    << fmt(c->stability_index * 1e3, 3) << " mm, mu*sum(e_n) " << fmt(c->mu_sum_e_n * 1e3, 2) << " mm\n";
+    << fmt(c->stability_index * 1e3, 3) << " mm, mu*sum(e_n) " << fmt(c->mu_sum_e_n * 1e3, 2) << " mm";
+  if (c->lift_margin > 0)
+    s << ", pad forces " << fmt(c->pads[0].force, 1) << "/" << fmt(c->pads[1].force, 1) << " N, lift margin "
+      << fmt(c->lift_margin, 2);
+  s << "\n";
   return s.str();
 }
 
@@ -291,7 +295,10 @@ int main(int argc, char** argv) {
         else if (!best_convex) best_convex = &c;
       }
       if (!quiet) {
-        std::cout << name << ": " << r.message << " (" << fmt(r.total_ms, 0) << " ms";
+        std::cout << name << ": " << r.message << " (";
+        if (req.settings.object_mass_kg > 0)
+          std::cout << "lift check at " << fmt(req.settings.object_mass_kg * 1e3, 0) << " g; ";
+        std::cout << fmt(r.total_ms, 0) << " ms";
         for (std::size_t i = 0; i < r.stage_names.size(); ++i)
           std::cout << (i ? ", " : "; ") << r.stage_names[i] << " " << fmt(r.stage_ms[i], 0);
         std::cout << ")\n  generated ell/cyl/hyp/con " << r.generated_by_type[1] << "/" << r.generated_by_type[2]

@@ -124,6 +124,31 @@ def test_deterministic(plans):
         assert ka == kb, name
 
 
+def test_the_lift_check_uses_the_manifest_masses(plans):
+    """Each bundled object is planned with its manifest mass: every valid grasp carries the
+    weight at the planned press (lift margin >= 1), every one excluded for it says so with a
+    margin below 1; --mass 0 turns the check off, and those grasps are valid again."""
+    manifest, by, _ = plans
+    excluded = 0
+    for name, o in by.items():
+        assert o["object_mass_kg"] == manifest[name]["mass_kg"], name
+        for c in o["candidates"]:
+            if c["status"] == "valid":
+                assert c["lift_margin"] >= 1 and c["lift_force_needed_n"] > 0, (name, c["id"])
+            elif "cannot carry its weight" in c["reason"]:
+                excluded += 1
+                assert c["status"] == "unstable" and c["lift_margin"] < 1, (name, c["id"], c["reason"])
+    assert excluded > 0, "no grasp of the nine objects fails the lift check: the test shows nothing"
+    out = run_plan(str(MODELS / "pet_bottle_1.ply"), "--mass", "0", "--json", "-", "-q")
+    assert out.returncode == 0, out.stderr
+    (free,) = json.loads(out.stdout)
+    assert free["object_mass_kg"] == 0
+    status = {c["id"]: c["status"] for c in free["candidates"]}
+    lost = [c["id"] for c in by["pet_bottle_1"]["candidates"] if "cannot carry its weight" in c["reason"]]
+    assert lost and all(status[i] == "valid" for i in lost), lost
+    assert all(c["lift_margin"] == 0 for c in free["candidates"])
+
+
 def test_bad_command_lines():
     r = run_plan("--mu", "-1")
     assert r.returncode == 2 and "friction_mu must be in [0, 5], got -1" in r.stderr
@@ -136,6 +161,10 @@ def test_bad_command_lines():
         assert r.returncode == 2 and f"--threads wants a whole number of threads in 0..64 (0 = one per core), got '{bad}'" in r.stderr
     r = run_plan("/nonexistent/mesh.ply")
     assert r.returncode == 1 and "/nonexistent/mesh.ply" in r.stderr
+    r = run_plan("--mass", "-0.1")
+    assert r.returncode == 2 and "--mass must be >= 0 kg (0 = no lift check)" in r.stderr
+    r = run_plan("--mass", "heavy")
+    assert r.returncode == 2 and "--mass wants a number, got 'heavy'" in r.stderr
 
 
 def test_real_meshes_in_centimetres_y_up():

@@ -84,8 +84,8 @@ void PlannerSettings::validate() const {
   require(std::isfinite(friction_mu) && friction_mu >= 0 && friction_mu <= 5, "friction_mu", friction_mu,
           "must be in [0, 5]");
   require(finite_positive(grip_force) && grip_force <= 1e4, "grip_force", grip_force, "must be in (0, 1e4] N");
-  require(std::isfinite(object_mass_kg) && object_mass_kg >= 0 && object_mass_kg <= 1e4, "object_mass_kg",
-          object_mass_kg, "must be in [0, 1e4] kg (0 = no lift check)");
+  require(std::isfinite(object_mass_kg) && object_mass_kg >= 0, "object_mass_kg", object_mass_kg,
+          "must be finite and >= 0 kg (0 = no lift check)");
   require(static_cast<int>(stress_method) >= 0 && static_cast<int>(stress_method) <= 3, "stress_method",
           static_cast<int>(stress_method), "must be 0..3");
   require(finite_positive(approach_margin) && approach_margin <= 0.05, "approach_margin", approach_margin,

@@ -327,10 +327,10 @@ TEST(Planner, BadRequestsThrowWithTheirMessages) {
   expect_plan_error(r, "threads must be in 0..64");
   r = req;
   r.settings.object_mass_kg = -0.2;
-  expect_plan_error(r, "object_mass_kg must be in [0, 1e4] kg (0 = no lift check), got -0.2");
+  expect_plan_error(r, "object_mass_kg must be finite and >= 0 kg (0 = no lift check), got -0.2");
   r = req;
   r.settings.object_mass_kg = NAN;
-  expect_plan_error(r, "object_mass_kg must be in [0, 1e4] kg");
+  expect_plan_error(r, "object_mass_kg must be finite and >= 0 kg");
 }
 
 // Every field of a plan but the timing ones (handfit_ms, contact_us, index_us, stage_ms,

@@ -30,6 +30,16 @@ Mesh snowman() {
   return build_mesh(s.vertices, s.triangles, "snowman");
 }
 
+// A bundled object stood on the table as quadgrasp_plan does (its lowest point at z = 0).
+Mesh standing_bundled(const std::string& name) {
+  const Mesh loaded = load_mesh(std::string(QG_SOURCE_DIR) + "/models/objects/" + name + ".ply");
+  std::vector<Eigen::Vector3d> v = loaded.vertices;
+  double zmin = INFINITY;
+  for (const auto& p : v) zmin = std::min(zmin, p.z());
+  for (auto& p : v) p.z() -= zmin;
+  return build_mesh(std::move(v), loaded.triangles, name);
+}
+
 PlannerSettings fast_settings() {
   PlannerSettings s;
   s.error_levels = {1e-3};
@@ -434,12 +444,7 @@ void expect_same_plan(const std::string& serial, const std::string& other, const
 // table as quadgrasp_plan does, default settings.
 TEST(Planner, ThreadsGiveTheSerialPlanExactly) {
   for (const char* name : {"pet_bottle_2", "salt_shaker"}) {
-    const Mesh loaded = load_mesh(std::string(QG_SOURCE_DIR) + "/models/objects/" + name + ".ply");
-    std::vector<Eigen::Vector3d> v = loaded.vertices;
-    double zmin = INFINITY;
-    for (const auto& p : v) zmin = std::min(zmin, p.z());
-    for (auto& p : v) p.z() -= zmin;
-    const Mesh mesh = build_mesh(std::move(v), loaded.triangles, name);
+    const Mesh mesh = standing_bundled(name);
     Planner planner;
     PlanRequest req;
     req.mesh = &mesh;
@@ -467,12 +472,7 @@ TEST(Planner, ThreadsGiveTheSerialPlanExactly) {
 // patches are what the planner pressed, and nothing else entered its e_n. (Twins are left out:
 // their pads are the primary's, swapped, with the frame's u and v reversed.)
 TEST(Planner, SurfacePatchesReproduceThePadContacts) {
-  const Mesh loaded = load_mesh(std::string(QG_SOURCE_DIR) + "/models/objects/pet_bottle_2.ply");
-  std::vector<Eigen::Vector3d> v = loaded.vertices;
-  double zmin = INFINITY;
-  for (const auto& p : v) zmin = std::min(zmin, p.z());
-  for (auto& p : v) p.z() -= zmin;
-  const Mesh mesh = build_mesh(std::move(v), loaded.triangles, "pet_bottle_2");
+  const Mesh mesh = standing_bundled("pet_bottle_2");
   Planner planner;
   PlanRequest req;
   req.mesh = &mesh;
@@ -515,12 +515,7 @@ TEST(Planner, SurfacePatchesReproduceThePadContacts) {
 // found; with the floor check none of them is valid, and each is excluded as unreachable
 // naming the link and the pose.
 TEST(Planner, TokkuriValidCandidatesKeepTheArmAboveTheTable) {
-  const Mesh loaded = load_mesh(std::string(QG_SOURCE_DIR) + "/models/objects/tokkuri.ply");
-  std::vector<Eigen::Vector3d> v = loaded.vertices;
-  double zmin = INFINITY;
-  for (const auto& p : v) zmin = std::min(zmin, p.z());
-  for (auto& p : v) p.z() -= zmin;
-  const Mesh mesh = build_mesh(std::move(v), loaded.triangles, "tokkuri");
+  const Mesh mesh = standing_bundled("tokkuri");
   Planner planner;
   PlanRequest req;
   req.mesh = &mesh;

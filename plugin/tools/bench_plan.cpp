@@ -79,7 +79,7 @@ Json bench_planner(const std::string& models_dir, int runs, bool quick) {
     };
     both(true, cold, cold1, 1e-3);
     both(false, cached, cached1, 1.0);
-    std::vector<double> hf, qu;
+    std::vector<double> hf;
     for (const PlanCandidate& c : r.candidates) {
       if (c.handfit_ms > 0) { hf.push_back(c.handfit_ms); handfit_ms.push_back(c.handfit_ms); }
       if (c.status != CandidateStatus::kValid) continue;
@@ -118,11 +118,10 @@ Json bench_planner(const std::string& models_dir, int runs, bool quick) {
       }, 200));
       // The general numeric e_n as the planner computes it: the pad grid on the candidate's
       // bounded surface(s) (contact_from_patches, the area, force, centroid and regions too).
-      qu.push_back(time_us([&] {
+      quad_us.push_back(time_us([&] {
         for (int i = 0; i < 2; ++i)
           sink = sink + contact_from_patches(c.surface_patches, pad_frame(c.X_OG, c.opening, i), pad, co).e_n;
       }, reps));
-      quad_us.push_back(qu.back());
       mesh_us.push_back(time_us([&] {
         for (int i = 0; i < 2; ++i) sink = sink + contact_from_mesh(mesh, pad_frame(c.X_OG, c.opening, i), pad, co).e_n;
       }, reps));

@@ -843,7 +843,7 @@ PadContact integrate_gaps(double* gaps, const PadFrame& frame, const PadSpec& pa
       }
       if (run < 0) break;
       // Whole cells f0 .. f1 in contact: the four-triangle integrals in closed form (force
-      // and pressure centroid straight into the cells' list, kept where the force is > 0).
+      // and first moments straight into the cells' list, kept where the force is > 0).
       const std::size_t first = cells;
       whole_cells(G, s0, s3, f0, f1, whole, cell_f + first, cell_x + first, cell_y + first,
                   full_fss);

@@ -46,6 +46,19 @@ PlannerSettings fast_settings() {
   return s;
 }
 
+Mesh sphere_mesh(double radius) {
+  const testing::Soup s = testing::sphere(radius, 4000);
+  return build_mesh(s.vertices, s.triangles, "sphere");
+}
+
+// fast_settings() without the table and the reach check: a body alone in space.
+PlannerSettings free_space_settings() {
+  PlannerSettings s = fast_settings();
+  s.support_plane = false;
+  s.check_reach = false;
+  return s;
+}
+
 TEST(Planner, SnowmanNeckConstrictionOutranksConvexGrasps) {
   const Mesh mesh = snowman();
   Planner planner;
@@ -112,14 +125,11 @@ TEST(Planner, StressMethodsAgreeOnASphereWithItsExactContact) {
     m0 += w * delta * r;
   }
   const double en_exact = m1 / m0, a = std::sqrt(2 * R * d);
-  const testing::Soup s = testing::sphere(R, 4000);
-  const Mesh mesh = build_mesh(s.vertices, s.triangles, "sphere");
+  const Mesh mesh = sphere_mesh(R);
   Planner planner;
   PlanRequest req;
   req.mesh = &mesh;
-  req.settings = fast_settings();
-  req.settings.support_plane = false;
-  req.settings.check_reach = false;
+  req.settings = free_space_settings();
   double e[3];
   const StressMethod methods[3] = {StressMethod::kAuto, StressMethod::kClosedForm, StressMethod::kNumericMesh};
   for (int m = 0; m < 3; ++m) {
@@ -148,14 +158,11 @@ TEST(Planner, StressMethodsAgreeOnASphereWithItsExactContact) {
 // the forces; without a mass nothing is checked and the same grasps are valid.
 TEST(Planner, LiftCheckNeedsTheWeightsShareOfFrictionOnASphere) {
   const double R = 0.02;
-  const testing::Soup s = testing::sphere(R, 4000);
-  const Mesh mesh = build_mesh(s.vertices, s.triangles, "sphere");
+  const Mesh mesh = sphere_mesh(R);
   Planner planner;
   PlanRequest req;
   req.mesh = &mesh;
-  req.settings = fast_settings();
-  req.settings.support_plane = false;
-  req.settings.check_reach = false;
+  req.settings = free_space_settings();
   const PlanResult free = planner.plan(req);
   ASSERT_GT(free.valid, 0) << free.message;
   for (const PlanCandidate& c : free.candidates) {

@@ -169,8 +169,9 @@ def test_bad_command_lines():
 
 def test_real_meshes_in_centimetres_y_up():
     """The third-party meshes (models/real: cm, Y-up, open, multi-shell) stood on the table."""
-    real = sorted((ROOT / "models" / "real").glob("*.obj"))
-    assert len(real) >= 6
+    # The six files in centimetres (the others' units are arbitrary: models/real/manifest.json).
+    real = [ROOT / "models" / "real" / f"{n}.obj" for n in
+            ("candle", "cocktailGlass", "medicoscopia_bottle", "medicoscopia_bottle2", "plasticCup", "woodToy")]
     out = run_plan("--json", "-", "-q", "--scale", "auto", "--up", "y", *map(str, real))
     assert out.returncode == 0, out.stderr
     for o in json.loads(out.stdout):

@@ -151,7 +151,7 @@ class Runner:
                 rec["plan_s"] = time.perf_counter() - t0
                 rec.update(status="OK", message=plan.message, triangles=st.num_triangles,
                            generated=plan.num_generated, valid=plan.num_valid,
-                           best_convex=describe(next((x for x in plan.candidates if x.surface_type in (1, 2)), None)),
+                           best_convex=describe(next((x for x in plan.candidates if x.surface_type in (1, 2, 5)), None)),
                            best_constriction=describe(next((x for x in plan.candidates if x.surface_type in (3, 4)),
                                                            None)))
                 try:

@@ -22,10 +22,10 @@ PHASES = ("QUEUED", "PLANNING_PATH", "PRE_GRASP", "APPROACH", "CLOSE", "LIFT", "
 DISTURB = ("none", "torque", "tilt", "force")
 UNITS = ("auto", "m", "mm", "cm", "inch")
 KINDS = {  # selection kind -> surface types (grasp_candidate.* codes)
-    "any": (1, 2, 3, 4), "convex": (1, 2), "constriction": (3, 4), "ellipsoid": (1,),
-    "cylinder": (2,), "hyperboloid": (3,), "two_surface": (4,),
+    "any": (1, 2, 3, 4, 5), "convex": (1, 2, 5), "constriction": (3, 4), "ellipsoid": (1,),
+    "cylinder": (2,), "hyperboloid": (3,), "two_surface": (4,), "planar": (5,),
 }
-SURFACE_NAMES = {1: "ellipsoid", 2: "cylinder", 3: "hyperboloid", 4: "two_surface"}
+SURFACE_NAMES = {1: "ellipsoid", 2: "cylinder", 3: "hyperboloid", 4: "two_surface", 5: "planar"}
 _ID = re.compile(r"^[A-Za-z0-9_.-]{1,64}$")
 
 TRIAL_DEFAULTS = {

@@ -301,10 +301,10 @@ int main(int argc, char** argv) {
         std::cout << fmt(r.total_ms, 0) << " ms";
         for (std::size_t i = 0; i < r.stage_names.size(); ++i)
           std::cout << (i ? ", " : "; ") << r.stage_names[i] << " " << fmt(r.stage_ms[i], 0);
-        std::cout << ")\n  generated ell/cyl/hyp/con " << r.generated_by_type[1] << "/" << r.generated_by_type[2]
-                  << "/" << r.generated_by_type[3] << "/" << r.generated_by_type[4] << ", valid "
-                  << r.valid_by_type[1] << "/" << r.valid_by_type[2] << "/" << r.valid_by_type[3] << "/"
-                  << r.valid_by_type[4] << "; excluded";
+        std::cout << ")\n  generated ell/cyl/hyp/con/pla " << r.generated_by_type[1] << "/" << r.generated_by_type[2]
+                  << "/" << r.generated_by_type[3] << "/" << r.generated_by_type[4] << "/" << r.generated_by_type[5]
+                  << ", valid " << r.valid_by_type[1] << "/" << r.valid_by_type[2] << "/" << r.valid_by_type[3] << "/"
+                  << r.valid_by_type[4] << "/" << r.valid_by_type[5] << "; excluded";
         for (int s = 1; s < 8; ++s)
           if (r.excluded_by_status[s]) std::cout << " " << to_string(static_cast<CandidateStatus>(s)) << " " << r.excluded_by_status[s];
         std::cout << "\n" << row("best convex", best_convex) << row("best constriction", best_cons);
@@ -329,9 +329,9 @@ int main(int argc, char** argv) {
       }
       o.set("error_levels_m", lv);
       o.set("clusters_per_level", cp);
-      const char* names[5] = {"", "ellipsoid", "cylinder", "hyperboloid", "constriction"};
+      const char* names[6] = {"", "ellipsoid", "cylinder", "hyperboloid", "constriction", "planar"};
       Json gen = Json::object(), val = Json::object(), exc = Json::object();
-      for (int t = 1; t <= 4; ++t) {
+      for (int t = 1; t <= 5; ++t) {
         gen.set(names[t], r.generated_by_type[t]);
         val.set(names[t], r.valid_by_type[t]);
       }

@@ -211,6 +211,8 @@ inline void fill(quadgrasp::grasp_plan& m, Filler& f) {
   m.valid_cylinder = f.i32();
   m.valid_hyperboloid = f.i32();
   m.valid_constriction = f.i32();
+  m.generated_planar = f.i32();
+  m.valid_planar = f.i32();
   m.excluded_collision = f.i32();
   m.excluded_unreachable = f.i32();
   m.excluded_stroke = f.i32();

@@ -72,7 +72,7 @@ void expect_eq(const grasp_plan& a, const grasp_plan& b) {
   F(num_error_levels); F(error_levels_m); F(clusters_per_level); A(com_m); F(num_generated);
   F(num_valid); F(generated_ellipsoid); F(generated_cylinder); F(generated_hyperboloid);
   F(generated_constriction); F(valid_ellipsoid); F(valid_cylinder); F(valid_hyperboloid);
-  F(valid_constriction); F(excluded_collision); F(excluded_unreachable); F(excluded_stroke);
+  F(valid_constriction); F(generated_planar); F(valid_planar); F(excluded_collision); F(excluded_unreachable); F(excluded_stroke);
   F(excluded_no_contact); F(excluded_unstable); F(excluded_handfit); F(excluded_other);
   F(num_candidates);
   ASSERT_EQ(a.candidates.size(), b.candidates.size());

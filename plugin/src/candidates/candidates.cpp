@@ -1,5 +1,6 @@
 #include "candidates/candidates.hpp"
 
+#include <algorithm>
 #include <cmath>
 #include <sstream>
 #include <stdexcept>
@@ -12,6 +13,7 @@ const char* to_string(GraspSurface s) {
     case GraspSurface::kCylinder: return "cylinder";
     case GraspSurface::kHyperboloid: return "hyperboloid";
     case GraspSurface::kConstriction: return "constriction";
+    case GraspSurface::kPlanar: return "planar";
   }
   return "unknown";
 }
@@ -22,6 +24,7 @@ int pattern_count(GraspSurface s) {
     case GraspSurface::kCylinder: return 24;
     case GraspSurface::kHyperboloid: return 8;
     case GraspSurface::kConstriction: return 16;
+    case GraspSurface::kPlanar: return 0;
   }
   return 0;
 }
@@ -168,6 +171,78 @@ std::vector<Candidate> generate_candidates(const SurfaceSet& set, const Candidat
             c.width = 2.0 * radius[j];
             add(out, std::move(c));
           }
+    }
+  }
+  return out;
+}
+
+std::vector<Candidate> generate_planar_candidates(const std::vector<PlanarPair>& pairs,
+                                                  const PlanarCandidateOptions& o) {
+  if (!(o.pad_width > 0) || !(o.pad_length > 0) || o.angles < 1 || o.angles > 64 || o.positions < 1 ||
+      o.positions > 16 || !(o.spacing > 0) || !(o.min_separation >= 0) || !(o.cover > 0 && o.cover <= 1))
+    throw std::invalid_argument("planar candidate options: pad sizes and spacing must be positive, angles 1..64, positions 1..16, cover in (0, 1]");
+  std::vector<Candidate> out;
+  for (std::size_t k = 0; k < pairs.size(); ++k) {
+    const PlanarPair& p = pairs[k];
+    const PlanarFootprint& fp = p.overlap;
+    const Eigen::Vector3d mid = 0.5 * (p.point_a + p.point_b);
+    // The overlap's centroid moved onto the mid-plane, and the lattice about it.
+    Eigen::Vector3d c0 = fp.centroid();
+    c0 -= (c0 - mid).dot(p.normal) * p.normal;
+    const int ni = static_cast<int>(std::ceil(fp.nu * fp.cell / o.spacing)) + 1;
+    const int nj = static_cast<int>(std::ceil(fp.nv * fp.cell / o.spacing)) + 1;
+    for (int a = 0; a < o.angles; ++a) {
+      const double th = 2.0 * M_PI * a / o.angles;
+      const Eigen::Vector3d z = std::cos(th) * fp.u + std::sin(th) * fp.v;
+      const Eigen::Vector3d x = p.normal.cross(z);  // y = normal for sign 0
+      struct Spot {
+        double d;
+        int order;
+        Eigen::Vector3d at;
+      };
+      std::vector<Spot> fits;
+      int order = 0;
+      for (int j = -nj; j <= nj; ++j)
+        for (int i = -ni; i <= ni; ++i, ++order) {
+          const Eigen::Vector3d at = c0 + i * o.spacing * fp.u + j * o.spacing * fp.v;
+          if (fp.covers(at, x, 0.5 * o.cover * o.pad_width, z, 0.5 * o.cover * o.pad_length))
+            fits.push_back({(at - c0).norm(), order, at});
+        }
+      // The most central point first; then, so that a tall face is also grasped near the side
+      // the gripper comes from (its palm clear of the object), the points nearest that side
+      // (smallest depth along z), the more central across first.
+      std::stable_sort(fits.begin(), fits.end(), [](const Spot& l, const Spot& r) {
+        if (std::abs(l.d - r.d) > 1e-9) return l.d < r.d;
+        return l.order < r.order;
+      });
+      std::vector<Eigen::Vector3d> kept;
+      const auto keep = [&](const Spot& s) {
+        if (static_cast<int>(kept.size()) >= o.positions) return;
+        bool far = true;
+        for (const Eigen::Vector3d& q : kept) far = far && (q - s.at).norm() >= o.min_separation;
+        if (far) kept.push_back(s.at);
+      };
+      if (!fits.empty()) keep(fits.front());
+      std::vector<Spot> shallow = fits;
+      std::stable_sort(shallow.begin(), shallow.end(), [&](const Spot& l, const Spot& r) {
+        const double dl = (l.at - c0).dot(z), dr = (r.at - c0).dot(z);
+        if (std::abs(dl - dr) > 1e-9) return dl < dr;
+        const double xl = std::abs((l.at - c0).dot(x)), xr = std::abs((r.at - c0).dot(x));
+        if (std::abs(xl - xr) > 1e-9) return xl < xr;
+        return l.order < r.order;
+      });
+      for (const Spot& s : shallow) keep(s);
+      for (std::size_t q = 0; q < kept.size(); ++q)
+        for (int sc = 0; sc < 2; ++sc) {
+          Candidate c;
+          c.surface = GraspSurface::kPlanar;
+          c.pattern = (a * o.positions + static_cast<int>(q)) * 2 + sc;
+          c.clusters = {p.region_a, p.region_b};
+          c.planar_pair = static_cast<int>(k);
+          c.X_OG = gripper_frame(kept[q], z, (sc ? -1.0 : 1.0) * p.normal);
+          c.width = p.width;
+          add(out, std::move(c));
+        }
     }
   }
   return out;

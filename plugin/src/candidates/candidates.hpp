@@ -4,12 +4,17 @@
 //   elliptic cylinder 24  approach +-r1, +-r2 (4) x closing +- the other (2) x the middle point
 //                     and +-l/4 along the generatrix (IV-B),
 //   one-sheet hyperboloid 8  at the smallest section, approach +-r1, +-r2 x closing +- the other,
-//   constriction 16   per surface of the pair, the axes of its CCP ellipse (eq. 4) x 8 (IV-D).
+//   constriction 16   per surface of the pair, the axes of its CCP ellipse (eq. 4) x 8 (IV-D),
+//   planar pair       (not in the paper) two opposite flat faces (surfaces/planar.hpp): closing
+//                     along their normal, approach directions every 360/angles degrees in the
+//                     mid-plane, at up to `positions` points of the overlap where the pad fits,
+//                     the most central first (generate_planar_candidates).
 // Gripper frame G (bus contract): z = approach (palm towards the object), y = closing, x = y x z,
 // origin at the grasp point midway between the pads. The pads' width runs along x, which is the
 // generatrix / the CCP normal for cylinders, hyperboloids and constrictions.
 #pragma once
 
+#include "surfaces/planar.hpp"
 #include "surfaces/surfaces.hpp"
 
 #include <Eigen/Geometry>
@@ -20,9 +25,10 @@
 namespace quadgrasp {
 
 /// The surface a candidate grasps. Values equal the bus's grasp_candidate.surface_type.
-enum class GraspSurface : int { kEllipsoid = 1, kCylinder = 2, kHyperboloid = 3, kConstriction = 4 };
-const char* to_string(GraspSurface s);  // "ellipsoid", "cylinder", "hyperboloid", "constriction"
-/// Number of candidate patterns of the type: 24, 24, 8, 16.
+enum class GraspSurface : int { kEllipsoid = 1, kCylinder = 2, kHyperboloid = 3, kConstriction = 4, kPlanar = 5 };
+/// "ellipsoid", "cylinder", "hyperboloid", "constriction", "planar"
+const char* to_string(GraspSurface s);
+/// Number of the paper's candidate patterns of the type: 24, 24, 8, 16 (0 for planar pairs).
 int pattern_count(GraspSurface s);
 
 struct Candidate {
@@ -31,6 +37,8 @@ struct Candidate {
   std::vector<int> clusters;       // indices into Approximation::clusters (1, or 2 for a constriction)
   std::vector<int> nodes;          // their MergeTree nodes (the same surface at several levels)
   int boundary = -1;               // index into SurfaceSet::boundaries for a constriction
+  int planar_pair = -1;            // index into the planar pairs for a planar grasp (clusters
+                                   // then holds its two region indices)
   Eigen::Isometry3d X_OG = Eigen::Isometry3d::Identity();
   double width = 0.0;              // object width along the closing axis from the quadric, m
   /// False when the quadric's contact points lie outside the bounded surface (the cluster does
@@ -59,5 +67,22 @@ struct CandidateOptions {
 /// All candidates of one level, in a fixed order (surfaces by cluster index, then boundaries).
 std::vector<Candidate> generate_candidates(const SurfaceSet& surfaces,
                                            const CandidateOptions& options = {});
+
+struct PlanarCandidateOptions {
+  double pad_width = 0.02, pad_length = 0.03;  // m
+  /// The pad scaled by this about its centre must lie on both faces (a flat face with rounded
+  /// edges narrower than the pad is still grasped; the contact is then taken from the mesh).
+  double cover = 0.8;
+  int angles = 12;                 // approach directions in the mid-plane, evenly spaced
+  int positions = 3;               // most grasp points per direction
+  double spacing = 0.01;           // m: the lattice of points tried over the overlap
+  double min_separation = 0.03;    // m: between the points kept for one direction
+};
+
+/// Candidates on planar pairs, in pair order, then direction, then point, then closing sign
+/// (pattern = (direction * positions + point) * 2 + sign). The grasp point lies in the
+/// mid-plane, closing along the pair's normal, the pad's width along x = y cross z.
+std::vector<Candidate> generate_planar_candidates(const std::vector<PlanarPair>& pairs,
+                                                  const PlanarCandidateOptions& options = {});
 
 }  // namespace quadgrasp

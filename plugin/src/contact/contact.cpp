@@ -21,6 +21,7 @@ const char* to_string(StressModel model) {
     case StressModel::kParabolicCylinder: return "parabolic_cylinder";
     case StressModel::kHyperbolicParaboloid: return "hyperbolic_paraboloid";
     case StressModel::kOther: return "other";
+    case StressModel::kFlat: return "flat";
   }
   return "?";
 }

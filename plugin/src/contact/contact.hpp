@@ -62,8 +62,9 @@ struct PadFrame {
 };
 
 /// Table II: the stress distribution a grasped quadric gives. kOther: neither principal
-/// curvature is convex towards the pad (flat or concave), not in Table II.
-enum class StressModel { kParaboloid, kParabolicCylinder, kHyperbolicParaboloid, kOther };
+/// curvature is convex towards the pad (flat or concave), not in Table II. kFlat (not in the
+/// paper): a pad pressed flat onto a flat face (a planar pair), uniform pressure where they meet.
+enum class StressModel { kParaboloid, kParabolicCylinder, kHyperbolicParaboloid, kOther, kFlat };
 const char* to_string(StressModel model);
 
 // ---- Closed forms (pressure profile only; e_n does not depend on p_max or k) ----

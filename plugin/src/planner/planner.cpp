@@ -5,6 +5,7 @@
 #include "collision/collision.hpp"
 #include "contact/stability.hpp"
 #include "handfit/handfit.hpp"
+#include "surfaces/planar.hpp"
 #include "surfaces/surfaces.hpp"
 
 #include <algorithm>
@@ -96,7 +97,8 @@ void PlannerSettings::validate() const {
           handfit_max_evaluations, "must be in 1..10000");
   require(finite_positive(handfit_tolerance), "handfit_tolerance", handfit_tolerance, "must be > 0");
   require(max_candidates >= 0, "max_candidates", max_candidates, "must be >= 0");
-  require(surface_types >= 0 && surface_types < 32, "surface_types", surface_types, "must be a bitmask of 1..4");
+  require(surface_types >= 0 && surface_types < 64, "surface_types", surface_types,
+          "must be a bitmask of 1 << 1..5");
   require(threads >= 0 && threads <= 64, "threads", threads, "must be in 0..64 (0 = one per core, at most 8)");
   if (!X_WO.matrix().allFinite()) throw PlanError("planner settings: the placement X_WO is not finite");
   const Eigen::Matrix3d R = X_WO.linear();
@@ -173,6 +175,7 @@ struct ObjectData {
   MergeTree tree;
   std::map<double, Approximation> approx;
   std::map<double, SurfaceSet> surfaces;
+  std::vector<PlanarRegion> planar;  // the flat regions (surfaces/planar.hpp)
   Eigen::Vector3d com = Eigen::Vector3d::Zero();
   double rho = 0.0;
   std::unique_ptr<CollisionScene> scene;
@@ -229,6 +232,7 @@ std::string twin_key(const Candidate& c, double level) {
   std::ostringstream k;
   k << static_cast<int>(c.surface) << ':' << level;
   for (int n : c.nodes) k << ':' << n;
+  k << ':' << c.planar_pair;
   const Eigen::Vector3d p = c.X_OG.translation(), a = c.X_OG.linear().col(2);
   Eigen::Vector3d y = c.X_OG.linear().col(1);
   for (int i = 0; i < 3; ++i) {
@@ -384,6 +388,7 @@ PlanResult Planner::plan(const PlanRequest& request) {
     }
     obj->tree = build_merge_tree(mesh);
     obj->com = center_of_mass(mesh);
+    obj->planar = find_planar_regions(mesh);
     for (const auto& v : mesh.vertices) obj->rho = std::max(obj->rho, (v - obj->com).norm());
     stage_done("clustering");
     if (scene_thread.t.joinable())
@@ -429,6 +434,17 @@ PlanResult Planner::plan(const PlanRequest& request) {
         work.push_back({std::move(c), l});
       }
     }
+  }
+  // Planar pairs (not a clustering level: level 0), after the quadric surfaces.
+  std::vector<PlanarPair> planar_pairs;
+  if (!S.surface_types || (S.surface_types & (1 << static_cast<int>(GraspSurface::kPlanar)))) {
+    planar_pairs = find_planar_pairs(mesh, obj->planar, G.stroke.max_opening_m);
+    PlanarCandidateOptions po;
+    po.pad_width = G.pad.width_m;
+    po.pad_length = G.pad.length_m;
+    po.spacing = 0.5 * G.pad.width_m;
+    po.min_separation = G.pad.length_m;
+    for (Candidate& c : generate_planar_candidates(planar_pairs, po)) work.push_back({std::move(c), 0.0});
   }
   stage_done("candidates");
   if (work.empty()) {
@@ -506,9 +522,14 @@ PlanResult Planner::plan(const PlanRequest& request) {
   const auto target_of = [&](std::size_t i) -> const std::vector<int>& {
     TargetSlot& s = target_slots[slot_of[i]];
     std::call_once(s.once, [&] {
-      const Approximation& ap = obj->approx.at(work[i].level);
-      for (int k : work[i].cand.clusters)
-        s.faces.insert(s.faces.end(), ap.clusters[k].faces.begin(), ap.clusters[k].faces.end());
+      if (work[i].cand.surface == GraspSurface::kPlanar) {
+        for (int k : work[i].cand.clusters)
+          s.faces.insert(s.faces.end(), obj->planar[k].faces.begin(), obj->planar[k].faces.end());
+      } else {
+        const Approximation& ap = obj->approx.at(work[i].level);
+        for (int k : work[i].cand.clusters)
+          s.faces.insert(s.faces.end(), ap.clusters[k].faces.begin(), ap.clusters[k].faces.end());
+      }
       std::sort(s.faces.begin(), s.faces.end());
     });
     return s.faces;
@@ -562,6 +583,7 @@ PlanResult Planner::plan(const PlanRequest& request) {
     pc.opening = c.width + 2 * S.approach_margin;
     pc.stress_model = c.surface == GraspSurface::kEllipsoid   ? StressModel::kParaboloid
                       : c.surface == GraspSurface::kCylinder ? StressModel::kParabolicCylinder
+                      : c.surface == GraspSurface::kPlanar   ? StressModel::kFlat
                                                              : StressModel::kHyperbolicParaboloid;
     const auto exclude = [&it](CandidateStatus s, std::string why) { it.ex = Exclusion{s, std::move(why)}; };
 
@@ -596,32 +618,62 @@ PlanResult Planner::plan(const PlanRequest& request) {
     it.ms_collision += since(t0);
 
     // The object model the pads press on: the target quadric(s).
-    const Approximation& ap = obj->approx.at(w.level);
-    const SurfaceSet& ss = obj->surfaces.at(w.level);
-    it.two = c.surface == GraspSurface::kConstriction;
-    it.q1 = &ap.clusters[c.clusters[0]].fit.quadric;
-    if (it.two) {
-      const Boundary& bd = ss.boundaries[c.boundary];
-      it.cons.first = ap.clusters[bd.cluster_a].fit.quadric;
-      it.cons.second = ap.clusters[bd.cluster_b].fit.quadric;
-      it.cons.plane_point = bd.ccp_point;
-      it.cons.plane_normal = bd.ccp_normal;
-    }
-    // The pads press on the target's bounded surface(s) only (the fitted quadric beyond the
-    // cluster, e.g. a hyperboloid's far flare, is not the object), grown by 2 mm.
     const double bound_tol = 0.002;
-    if (it.two) {
-      const Boundary& bd = ss.boundaries[c.boundary];
-      it.patches = {patch_of(ss.surfaces[bd.cluster_a], it.cons.first, bound_tol),
-                    patch_of(ss.surfaces[bd.cluster_b], it.cons.second, bound_tol)};
-      it.patches[0].has_plane = it.patches[1].has_plane = true;
-      it.patches[0].plane_point = it.patches[1].plane_point = it.cons.plane_point;
-      it.patches[0].plane_normal = it.cons.plane_normal;
-      it.patches[1].plane_normal = -it.cons.plane_normal;
+    if (c.surface == GraspSurface::kPlanar) {
+      // Two planes, each on its side of the mid-plane, bounded by the overlap's extent.
+      const PlanarPair& pp = planar_pairs[c.planar_pair];
+      const PlanarFootprint& fp = pp.overlap;
+      const Eigen::Vector3d mid = 0.5 * (pp.point_a + pp.point_b);
+      it.two = true;
+      it.cons.first.b = -pp.normal;  // b's face, outward -normal
+      it.cons.first.c = pp.normal.dot(pp.point_b);
+      it.cons.second.b = pp.normal;  // a's face, outward +normal
+      it.cons.second.c = -pp.normal.dot(pp.point_a);
+      it.cons.plane_point = mid;
+      it.cons.plane_normal = pp.normal;
+      it.q1 = &it.cons.first;
+      it.patches.resize(2);
+      for (int k = 0; k < 2; ++k) {
+        QuadricPatch& q = it.patches[k];
+        q.quadric = k == 0 ? it.cons.first : it.cons.second;
+        q.center = fp.origin;
+        q.axes.col(0) = fp.u;
+        q.axes.col(1) = fp.v;
+        q.axes.col(2) = pp.normal;
+        q.lo = Eigen::Vector3d(-bound_tol, -bound_tol, -pp.width);
+        q.hi = Eigen::Vector3d(fp.nu * fp.cell + bound_tol, fp.nv * fp.cell + bound_tol, pp.width);
+        q.has_plane = true;
+        q.plane_point = mid;
+        q.plane_normal = k == 0 ? pp.normal : Eigen::Vector3d(-pp.normal);
+      }
+      pc.surface_patches = it.patches;
     } else {
-      it.patches = {patch_of(ss.surfaces[c.clusters[0]], *it.q1, bound_tol)};
+      const Approximation& ap = obj->approx.at(w.level);
+      const SurfaceSet& ss = obj->surfaces.at(w.level);
+      it.two = c.surface == GraspSurface::kConstriction;
+      it.q1 = &ap.clusters[c.clusters[0]].fit.quadric;
+      if (it.two) {
+        const Boundary& bd = ss.boundaries[c.boundary];
+        it.cons.first = ap.clusters[bd.cluster_a].fit.quadric;
+        it.cons.second = ap.clusters[bd.cluster_b].fit.quadric;
+        it.cons.plane_point = bd.ccp_point;
+        it.cons.plane_normal = bd.ccp_normal;
+      }
+      // The pads press on the target's bounded surface(s) only (the fitted quadric beyond the
+      // cluster, e.g. a hyperboloid's far flare, is not the object), grown by 2 mm.
+      if (it.two) {
+        const Boundary& bd = ss.boundaries[c.boundary];
+        it.patches = {patch_of(ss.surfaces[bd.cluster_a], it.cons.first, bound_tol),
+                      patch_of(ss.surfaces[bd.cluster_b], it.cons.second, bound_tol)};
+        it.patches[0].has_plane = it.patches[1].has_plane = true;
+        it.patches[0].plane_point = it.patches[1].plane_point = it.cons.plane_point;
+        it.patches[0].plane_normal = it.cons.plane_normal;
+        it.patches[1].plane_normal = -it.cons.plane_normal;
+      } else {
+        it.patches = {patch_of(ss.surfaces[c.clusters[0]], *it.q1, bound_tol)};
+      }
+      pc.surface_patches = it.patches;
     }
-    pc.surface_patches = it.patches;
 
     // First touch: the pads pressed from the widest opening onto the target surface(s) give the
     // width the object really has under the pads (a neck's flanks, not only its section).
@@ -708,8 +760,11 @@ PlanResult Planner::plan(const PlanRequest& request) {
     int regions = 0;
     for (int i = 0; i < 2; ++i) {
       const PadFrame f = pad_frame(pc.X_OG, pc.opening, i);
-      PadContact pcon = S.stress_method == StressMethod::kNumericMesh ? contact_from_mesh(mesh, f, pad, co)
-                                                                      : press_with(it, f, co);
+      // A planar pair's final contact is the mesh's own: the flat face as it is under the pad
+      // (its planes' patches are only bounded by the overlap's rectangle).
+      PadContact pcon = S.stress_method == StressMethod::kNumericMesh || pc.surface == GraspSurface::kPlanar
+                            ? contact_from_mesh(mesh, f, pad, co)
+                            : press_with(it, f, co);
       if (pcon.status != ContactStatus::kOk) {
         contact_ok = false;
         break;

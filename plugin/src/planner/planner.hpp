@@ -66,7 +66,7 @@ struct PlannerSettings {
   /// Return at most this many candidates (valid first); 0 = all.
   int max_candidates = 0;
   std::uint64_t seed = 0;          // IK random seeds (0 = the fixed default)
-  /// Bitmask of 1 << GraspSurface values; 0 = all.
+  /// Bitmask of 1 << GraspSurface values (1..5); 0 = all.
   int surface_types = 0;
   bool support_plane = true;       // the table top under the object
   /// The object's pose on the table, W = the PA10 base frame. Default: the arm file's placement.
@@ -188,7 +188,7 @@ struct PlanResult {
   Eigen::Vector3d com = Eigen::Vector3d::Zero();  // O, m
   double rho = 0.0;                // m, largest vertex distance from the centre of mass
   int generated = 0, valid = 0;
-  std::array<int, 5> generated_by_type{}, valid_by_type{};  // indexed by GraspSurface value
+  std::array<int, 6> generated_by_type{}, valid_by_type{};  // indexed by GraspSurface value
   std::array<int, 8> excluded_by_status{};                  // indexed by CandidateStatus value
   std::vector<PlanCandidate> candidates;  // valid by rank, then the excluded in id order
   const PlanCandidate* best(GraspSurface s) const;         // best valid of a type, or null

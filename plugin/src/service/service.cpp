@@ -258,8 +258,8 @@ PlannerSettings settings_from_message(const quadgrasp::planner_settings& m, cons
   s.max_candidates = 0;  // the service trims the reply itself (see plan())
   s.seed = static_cast<std::uint64_t>(m.seed);
   if (m.surface_types != 0) {
-    if (m.surface_types & ~0x1e)
-      throw PlanError("planner settings: surface_types must be a mask of 1 << 1..4, got " +
+    if (m.surface_types & ~0x3e)
+      throw PlanError("planner settings: surface_types must be a mask of 1 << 1..5, got " +
                       std::to_string(m.surface_types));
     s.surface_types = m.surface_types;
   }
@@ -591,6 +591,7 @@ quadgrasp::grasp_candidate candidate_message(const PlanCandidate& c, int64_t uti
     case StressModel::kParaboloid: m.stress_model = quadgrasp::grasp_candidate::PARABOLOID; break;
     case StressModel::kParabolicCylinder: m.stress_model = quadgrasp::grasp_candidate::PARABOLIC_CYLINDER; break;
     case StressModel::kHyperbolicParaboloid: m.stress_model = quadgrasp::grasp_candidate::HYPERBOLIC_PARABOLOID; break;
+    case StressModel::kFlat: m.stress_model = quadgrasp::grasp_candidate::FLAT; break;
     default: m.stress_model = 0;
   }
   m.contact_condition = static_cast<int8_t>(c.contact_condition);
@@ -692,6 +693,8 @@ quadgrasp::grasp_plan PlannerService::plan(const quadgrasp::plan_request& r) {
       g.valid_cylinder = result->valid_by_type[2];
       g.valid_hyperboloid = result->valid_by_type[3];
       g.valid_constriction = result->valid_by_type[4];
+      g.generated_planar = result->generated_by_type[5];
+      g.valid_planar = result->valid_by_type[5];
       g.excluded_collision = result->excluded_by_status[1];
       g.excluded_unreachable = result->excluded_by_status[2];
       g.excluded_stroke = result->excluded_by_status[3];

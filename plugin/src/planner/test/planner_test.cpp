@@ -576,21 +576,59 @@ TEST(Planner, TokkuriValidCandidatesKeepTheArmAboveTheTable) {
   }
 }
 
-TEST(Planner, NoUsableSurfaceIsAnEmptyPlanWithItsReason) {
-  // A cube: six planes, nothing graspable by the paper's types.
+// A 50 mm cube of 12 triangles, standing on z = 0.
+Mesh cube_mesh() {
   std::vector<Eigen::Vector3d> v;
   for (int i = 0; i < 8; ++i) v.emplace_back(i & 1 ? 0.05 : 0, i & 2 ? 0.05 : 0, i & 4 ? 0.05 : 0);
   const std::vector<Eigen::Vector3i> t = {{0, 2, 1}, {1, 2, 3}, {4, 5, 6}, {5, 7, 6}, {0, 1, 4}, {1, 5, 4},
                                           {2, 6, 3}, {3, 6, 7}, {0, 4, 2}, {2, 4, 6}, {1, 3, 5}, {3, 7, 5}};
-  const Mesh cube = build_mesh(v, t, "cube");
+  return build_mesh(v, t, "cube");
+}
+
+TEST(Planner, NoUsableSurfaceIsAnEmptyPlanWithItsReason) {
+  // A cube: six planes, nothing graspable by the paper's types.
+  const Mesh cube = cube_mesh();
+  Planner planner;
+  PlanRequest req;
+  req.mesh = &cube;
+  req.settings = fast_settings();
+  req.settings.surface_types = 0x1e;  // the paper's four types only
+  const PlanResult r = planner.plan(req);
+  EXPECT_EQ(r.status, PlanStatus::kNoUsableSurface);
+  EXPECT_TRUE(r.candidates.empty());
+  EXPECT_NE(r.message.find("no ellipsoid"), std::string::npos) << r.message;
+}
+
+// The same cube with planar pairs: valid grasps whose pads lie flat on two opposite faces, each
+// pressed over the whole pad: area w l, force k d w l, and e_n the mean distance from the centre
+// of a uniformly pressed w x l rectangle, in closed form
+// (2 a b d + a^3 ln((b + d) / a) + b^3 ln((a + d) / b)) / (6 a b), a, b the half sides, d = |(a, b)|.
+TEST(Planner, CubeGetsPlanarGraspsPressedFlat) {
+  const Mesh cube = cube_mesh();
   Planner planner;
   PlanRequest req;
   req.mesh = &cube;
   req.settings = fast_settings();
   const PlanResult r = planner.plan(req);
-  EXPECT_EQ(r.status, PlanStatus::kNoUsableSurface);
-  EXPECT_TRUE(r.candidates.empty());
-  EXPECT_NE(r.message.find("no ellipsoid"), std::string::npos) << r.message;
+  ASSERT_EQ(r.status, PlanStatus::kOk) << r.message;
+  ASSERT_GT(r.valid_by_type[static_cast<int>(GraspSurface::kPlanar)], 0);
+  EXPECT_EQ(r.valid, r.valid_by_type[static_cast<int>(GraspSurface::kPlanar)]);
+  const GripperModel& g = req.settings.gripper;
+  const double a = 0.5 * g.pad.width_m, b = 0.5 * g.pad.length_m, d = std::hypot(a, b);
+  const double en = (2 * a * b * d + a * a * a * std::log((b + d) / a) + b * b * b * std::log((a + d) / b)) / (6 * a * b);
+  const double area = 4 * a * b, force = g.pad.stiffness_pa_per_m * req.settings.pad_depth * area;
+  for (const PlanCandidate& c : r.candidates) {
+    if (c.status != CandidateStatus::kValid) continue;
+    EXPECT_EQ(c.stress_model, StressModel::kFlat);
+    const Eigen::Vector3d y = c.X_OG.linear().col(1);
+    EXPECT_NEAR(y.cwiseAbs().maxCoeff(), 1.0, 1e-6) << "closing along a face normal";
+    EXPECT_NEAR(c.contact_width, 0.05, 2e-5);  // first touch of a slightly tilted pad
+    for (const PadResult& p : c.pads) {
+      EXPECT_NEAR(p.area, area, 1e-3 * area);
+      EXPECT_NEAR(p.force, force, 5e-3 * force);  // the hand fit seats the pad to a fraction of a mrad
+      EXPECT_NEAR(p.e_n, en, 2e-3 * en);
+    }
+  }
 }
 
 }  // namespace

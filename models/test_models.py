@@ -192,10 +192,22 @@ def test_read_ascii_ply(tmp_path):
     assert np.allclose(V, V2) and np.array_equal(F, F2)
 
 
-def test_regeneration_is_byte_identical(tmp_path):
+def test_regeneration_reproduces_the_committed_models(tmp_path):
+    """The generator rebuilds every committed model: the same faces, every vertex within one
+    rounding step (1e-9 m) of the committed file, and the same manifest apart from the files'
+    checksums. Not byte for byte: numpy's elementary functions take a different SIMD path on a
+    different CPU and may differ in the last bit, and a coordinate that lands on a rounding tie
+    then moves by one step (with the pinned packages, one CI machine moved a few vertices of the
+    bowl and the tokkuri by exactly 1e-9 m)."""
     out = tmp_path / "objects"
     subprocess.run([sys.executable, os.path.join(HERE, "generate.py"), "--out", str(out),
                     "--no-preview"], check=True, stdout=subprocess.DEVNULL)
-    for name in ["manifest.json"] + [e["file"] for e in MANIFEST]:
-        with open(os.path.join(OBJ_DIR, name), "rb") as a, open(out / name, "rb") as b:
-            assert a.read() == b.read(), "%s differs from the committed file" % name
+    with open(out / "manifest.json", encoding="utf-8") as fh:
+        regenerated = json.load(fh)
+    strip = lambda m: [{k: v for k, v in e.items() if k != "sha256"} for e in m]
+    assert strip(regenerated) == strip(MANIFEST)
+    for e in MANIFEST:
+        V, F = gen.read_ply(os.path.join(OBJ_DIR, e["file"]))
+        V2, F2 = gen.read_ply(str(out / e["file"]))
+        assert np.array_equal(F, F2), e["name"]
+        assert V.shape == V2.shape and np.abs(V - V2).max() <= 1.5e-9, e["name"]

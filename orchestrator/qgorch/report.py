@@ -24,7 +24,7 @@ PLOT_FILES = {"index_vs_torque": "index_vs_torque.png",
               "hold_rate_by_type": "hold_rate_by_type.png"}
 
 CONVEX_SURFACES = ("ellipsoid", "cylinder")
-CONSTRICTION_SURFACES = ("hyperboloid", "two_surface", "two-surface", "constriction")
+CONSTRICTION_SURFACES = ("hyperboloid", "two_surface", "two-surface", "constriction", "profile")
 SURFACE_ORDER = ("ellipsoid", "cylinder", "hyperboloid", "two_surface", "two-surface",
                  "constriction")
 SURFACE_MARKERS = {"ellipsoid": "o", "cylinder": "s", "hyperboloid": "^", "two_surface": "D",

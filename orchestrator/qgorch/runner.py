@@ -59,7 +59,7 @@ def write_atomic(path, data):
 
 
 def kind_of(surface_type):
-    return "constriction" if surface_type in (3, 4) else "convex"
+    return "constriction" if surface_type in (3, 4, 6) else "convex"
 
 
 def describe(c):
@@ -152,7 +152,7 @@ class Runner:
                 rec.update(status="OK", message=plan.message, triangles=st.num_triangles,
                            generated=plan.num_generated, valid=plan.num_valid,
                            best_convex=describe(next((x for x in plan.candidates if x.surface_type in (1, 2, 5)), None)),
-                           best_constriction=describe(next((x for x in plan.candidates if x.surface_type in (3, 4)),
+                           best_constriction=describe(next((x for x in plan.candidates if x.surface_type in (3, 4, 6)),
                                                            None)))
                 try:
                     sheet = self.c.snapshot(o.name, view="sheet", width=960, height=300,

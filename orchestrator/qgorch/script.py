@@ -22,10 +22,10 @@ PHASES = ("QUEUED", "PLANNING_PATH", "PRE_GRASP", "APPROACH", "CLOSE", "LIFT", "
 DISTURB = ("none", "torque", "tilt", "force")
 UNITS = ("auto", "m", "mm", "cm", "inch")
 KINDS = {  # selection kind -> surface types (grasp_candidate.* codes)
-    "any": (1, 2, 3, 4, 5), "convex": (1, 2, 5), "constriction": (3, 4), "ellipsoid": (1,),
-    "cylinder": (2,), "hyperboloid": (3,), "two_surface": (4,), "planar": (5,),
+    "any": (1, 2, 3, 4, 5, 6), "convex": (1, 2, 5), "constriction": (3, 4, 6), "ellipsoid": (1,),
+    "cylinder": (2,), "hyperboloid": (3,), "two_surface": (4,), "planar": (5,), "profile": (6,),
 }
-SURFACE_NAMES = {1: "ellipsoid", 2: "cylinder", 3: "hyperboloid", 4: "two_surface", 5: "planar"}
+SURFACE_NAMES = {1: "ellipsoid", 2: "cylinder", 3: "hyperboloid", 4: "two_surface", 5: "planar", 6: "profile"}
 _ID = re.compile(r"^[A-Za-z0-9_.-]{1,64}$")
 
 TRIAL_DEFAULTS = {
@@ -45,7 +45,9 @@ PLANNER_FIELDS = {  # planner_settings fields a script may set, with their kinds
     "stroke_m": "pos", "pad_width_m": "pos", "pad_length_m": "pos", "pad_stiffness_pa_m": "pos",
     "max_force_n": "pos", "max_candidates": "count", "surface_types": "count",
     "stress_method": "count", "no_support_plane": "bool", "support_plane_height_m": "num",
+    "candidates": "candidates",
 }
+CANDIDATES = {"search": 0, "paper": 1}  # planner_settings.CANDIDATES_*
 
 
 class ScriptError(ValueError):
@@ -285,6 +287,11 @@ def load_script(path, text=None):
                         c.note(f"planner.{k}", f"must be a list of levels in (0, 0.1] m, got {v!r}")
                     else:
                         planner[k] = [float(x) for x in v]
+                elif kind == "candidates":
+                    if p[k] not in CANDIDATES:
+                        c.note(f"planner.{k}", f"must be one of {', '.join(CANDIDATES)}, got {p[k]!r}")
+                    else:
+                        planner[k] = CANDIDATES[p[k]]
                 elif kind == "bool":
                     if not isinstance(p[k], bool):
                         c.note(f"planner.{k}", f"must be true or false, got {p[k]!r}")

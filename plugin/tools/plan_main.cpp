@@ -48,6 +48,10 @@ const char* kUsage =
     "                    else none; 0 = no lift check\n"
     "  --depth MM        pad depth past first touch in millimetres (default 2)\n"
     "  --method M        e_n from: auto | closed | quadric | mesh (default auto = quadric)\n"
+    "  --candidates C    search (default: the paper's patterns, approach directions about each\n"
+    "                    closing axis, grasp points along the surfaces, planar pairs) | paper\n"
+    "                    (the paper's fixed patterns only: ellipsoid 24, cylinder 24,\n"
+    "                    hyperboloid 8, constriction 16)\n"
     "  --gripper FILE    gripper description (default models/gripper.json)\n"
     "  --no-table        no support plane; --no-reach: skip the PA10 reach check\n"
     "  --threads N       evaluate the candidates on N threads (default 0 = one per core, at\n"
@@ -70,9 +74,6 @@ double parse_number(const std::string& flag, const std::string& v) {
 
 Json vec3(const Eigen::Vector3d& v) { return Json(Json::Array{v.x(), v.y(), v.z()}); }
 
-bool is_constriction(GraspSurface s) {
-  return s == GraspSurface::kHyperboloid || s == GraspSurface::kConstriction;
-}
 
 const char* stress_name(StressModel m) { return to_string(m); }
 
@@ -230,6 +231,11 @@ int main(int argc, char** argv) {
       else if (m == "quadric") settings.stress_method = StressMethod::kNumericQuadric;
       else if (m == "mesh") settings.stress_method = StressMethod::kNumericMesh;
       else usage_error("--method must be auto, closed, quadric or mesh, got '" + m + "'");
+    } else if (a == "--candidates") {
+      const std::string m = value(a);
+      if (m == "search") settings.candidates = CandidateMode::kSearch;
+      else if (m == "paper") settings.candidates = CandidateMode::kPaper;
+      else usage_error("--candidates must be search or paper, got '" + m + "'");
     } else if (a == "--gripper") {
       gripper_path = value(a);
     } else if (a == "--no-table") {
@@ -301,10 +307,11 @@ int main(int argc, char** argv) {
         std::cout << fmt(r.total_ms, 0) << " ms";
         for (std::size_t i = 0; i < r.stage_names.size(); ++i)
           std::cout << (i ? ", " : "; ") << r.stage_names[i] << " " << fmt(r.stage_ms[i], 0);
-        std::cout << ")\n  generated ell/cyl/hyp/con/pla " << r.generated_by_type[1] << "/" << r.generated_by_type[2]
-                  << "/" << r.generated_by_type[3] << "/" << r.generated_by_type[4] << "/" << r.generated_by_type[5]
+        std::cout << ")\n  generated ell/cyl/hyp/con/pla/pro " << r.generated_by_type[1] << "/" << r.generated_by_type[2]
+                  << "/" << r.generated_by_type[3] << "/" << r.generated_by_type[4] << "/" << r.generated_by_type[5] << "/"
+                  << r.generated_by_type[6]
                   << ", valid " << r.valid_by_type[1] << "/" << r.valid_by_type[2] << "/" << r.valid_by_type[3] << "/"
-                  << r.valid_by_type[4] << "/" << r.valid_by_type[5] << "; excluded";
+                  << r.valid_by_type[4] << "/" << r.valid_by_type[5] << "/" << r.valid_by_type[6] << "; excluded";
         for (int s = 1; s < 8; ++s)
           if (r.excluded_by_status[s]) std::cout << " " << to_string(static_cast<CandidateStatus>(s)) << " " << r.excluded_by_status[s];
         std::cout << "\n" << row("best convex", best_convex) << row("best constriction", best_cons);
@@ -329,9 +336,9 @@ int main(int argc, char** argv) {
       }
       o.set("error_levels_m", lv);
       o.set("clusters_per_level", cp);
-      const char* names[6] = {"", "ellipsoid", "cylinder", "hyperboloid", "constriction", "planar"};
+      const char* names[7] = {"", "ellipsoid", "cylinder", "hyperboloid", "constriction", "planar", "profile"};
       Json gen = Json::object(), val = Json::object(), exc = Json::object();
-      for (int t = 1; t <= 5; ++t) {
+      for (int t = 1; t <= 6; ++t) {
         gen.set(names[t], r.generated_by_type[t]);
         val.set(names[t], r.valid_by_type[t]);
       }

@@ -208,7 +208,7 @@ int main(int argc, char** argv) {
                                  name + ": " + std::to_string(cut.nodes.size()) + " clusters, " + note),
              big);
       for (GraspSurface s : {GraspSurface::kEllipsoid, GraspSurface::kCylinder, GraspSurface::kHyperboloid,
-                             GraspSurface::kConstriction}) {
+                             GraspSurface::kConstriction, GraspSurface::kPlanar, GraspSurface::kProfile}) {
         const PlanCandidate* b = sheet_only ? nullptr : r.best(s);
         if (!b) continue;
         save(name + "_" + to_string(s) + ".png",

@@ -72,7 +72,7 @@ double number(const std::string& flag, const std::string& v) {
   return d;
 }
 
-bool constriction(GraspSurface s) { return s == GraspSurface::kHyperboloid || s == GraspSurface::kConstriction; }
+bool constriction(GraspSurface s) { return is_constriction(s); }
 
 }  // namespace
 

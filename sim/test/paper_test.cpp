@@ -19,7 +19,6 @@ namespace {
 
 const std::string kObjects = std::string(QG_SOURCE_DIR) + "/models/objects/";
 
-bool is_constriction(GraspSurface s) { return s == GraspSurface::kHyperboloid || s == GraspSurface::kConstriction; }
 
 /// `r.max_disturbance_sustained` is a torque (N*m) under the torque ramp and an angle (rad)
 /// under the tilt.
@@ -39,6 +38,10 @@ struct Planned {
 
 Planned plan(const std::string& name) {
   Planned p{load_mesh(kObjects + name + ".ply"), PlannerSettings{}, {}};
+  // The paper's experiment with the paper's candidates (its fixed patterns): the default search
+  // ranks a width-profile neck grasp first on the tokkuri, whose planned torsion capacity the
+  // simulator does not reach (0.134 vs 0.084 N*m); ranking by what holds is issue 18.
+  p.settings.candidates = CandidateMode::kPaper;
   Planner planner;
   PlanRequest req;
   req.mesh = &p.mesh;

@@ -116,6 +116,7 @@ inline void fill(quadgrasp::planner_settings& m, Filler& f) {
   m.friction_mu = f.d();
   m.grip_force_n = f.d();
   m.stress_method = quadgrasp::planner_settings::METHOD_NUMERIC_MESH;
+  m.candidates = quadgrasp::planner_settings::CANDIDATES_PAPER;
   m.stroke_m = f.d();
   m.pad_width_m = f.d();
   m.pad_length_m = f.d();
@@ -213,6 +214,8 @@ inline void fill(quadgrasp::grasp_plan& m, Filler& f) {
   m.valid_constriction = f.i32();
   m.generated_planar = f.i32();
   m.valid_planar = f.i32();
+  m.generated_profile = f.i32();
+  m.valid_profile = f.i32();
   m.excluded_collision = f.i32();
   m.excluded_unreachable = f.i32();
   m.excluded_stroke = f.i32();

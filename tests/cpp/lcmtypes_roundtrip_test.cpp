@@ -44,7 +44,7 @@ void expect_eq(const object_status& a, const object_status& b) {
 
 void expect_eq(const planner_settings& a, const planner_settings& b) {
   F(utime); F(num_error_levels); F(error_levels_m); F(pad_depth_m); F(friction_mu);
-  F(grip_force_n); F(stress_method); F(stroke_m); F(pad_width_m); F(pad_length_m);
+  F(grip_force_n); F(stress_method); F(candidates); F(stroke_m); F(pad_width_m); F(pad_length_m);
   F(pad_stiffness_pa_m); F(max_force_n); F(max_candidates); F(seed); F(surface_types);
   F(include_unreachable); F(include_colliding); F(include_excluded); F(no_support_plane);
   F(support_plane_height_m); A(placement_position_m); A(placement_quaternion);
@@ -72,7 +72,7 @@ void expect_eq(const grasp_plan& a, const grasp_plan& b) {
   F(num_error_levels); F(error_levels_m); F(clusters_per_level); A(com_m); F(num_generated);
   F(num_valid); F(generated_ellipsoid); F(generated_cylinder); F(generated_hyperboloid);
   F(generated_constriction); F(valid_ellipsoid); F(valid_cylinder); F(valid_hyperboloid);
-  F(valid_constriction); F(generated_planar); F(valid_planar); F(excluded_collision); F(excluded_unreachable); F(excluded_stroke);
+  F(valid_constriction); F(generated_planar); F(valid_planar); F(generated_profile); F(valid_profile); F(excluded_collision); F(excluded_unreachable); F(excluded_stroke);
   F(excluded_no_contact); F(excluded_unstable); F(excluded_handfit); F(excluded_other);
   F(num_candidates);
   ASSERT_EQ(a.candidates.size(), b.candidates.size());

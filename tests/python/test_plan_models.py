@@ -72,15 +72,19 @@ def test_waist_grasps_sit_at_the_manifest_constrictions(plans):
         best = hyp[0]  # sorted by rank
         z = best["position_m"][2]
         assert min(abs(z - h) for h in heights) < 0.012, (name, z, heights)
-    # The salt shaker's waist is 51 mm above the table: the planner finds its hyperboloid
-    # grasps there, but with a horizontal approach the PA10's wrist (link 6, 55 mm radius) would
-    # be in the table, so they are excluded as unreachable, saying so (docs/method.md 9).
+    # The salt shaker's waist is 51 mm above the table: the paper's hyperboloid patterns
+    # (pattern < 8, approach horizontal) are excluded as unreachable, because with a horizontal
+    # approach the PA10's wrist (link 6, 55 mm radius) would be in the table or the pose is out of
+    # reach (docs/method.md 9). The search's approaches about the closing axis find the waist from
+    # above: every valid hyperboloid grasp is a search pattern approaching downwards.
     waist = manifest["salt_shaker"]["constrictions"][0]["z_m"]
     hyp = [c for c in by["salt_shaker"]["candidates"] if c["surface"] == "hyperboloid"]
     assert hyp and all(abs(c["position_m"][2] - waist) < 0.012 for c in hyp)
-    assert not [c for c in hyp if c["status"] == "valid"]
-    assert any("arm link 6 would be" in c["reason"] and "into the table" in c["reason"] for c in hyp)
-
+    paper = [c for c in hyp if c["pattern"] < 8]
+    assert len(paper) == 8 and all(c["status"] == "unreachable" for c in paper)
+    assert any("arm link 6 would be" in c["reason"] and "into the table" in c["reason"] for c in paper)
+    found = [c for c in hyp if c["status"] == "valid"]
+    assert found and all(c["pattern"] >= 8 and c["approach"][2] < -0.9 for c in found)
 
 def test_every_candidate_accounted_for(plans):
     _, by, _ = plans

@@ -14,6 +14,7 @@ const char* to_string(GraspSurface s) {
     case GraspSurface::kHyperboloid: return "hyperboloid";
     case GraspSurface::kConstriction: return "constriction";
     case GraspSurface::kPlanar: return "planar";
+    case GraspSurface::kProfile: return "profile";
   }
   return "unknown";
 }
@@ -25,8 +26,13 @@ int pattern_count(GraspSurface s) {
     case GraspSurface::kHyperboloid: return 8;
     case GraspSurface::kConstriction: return 16;
     case GraspSurface::kPlanar: return 0;
+    case GraspSurface::kProfile: return 0;
   }
   return 0;
+}
+
+bool is_constriction(GraspSurface s) {
+  return s == GraspSurface::kHyperboloid || s == GraspSurface::kConstriction || s == GraspSurface::kProfile;
 }
 
 Eigen::Isometry3d gripper_frame(const Eigen::Vector3d& grasp_point, const Eigen::Vector3d& approach,
@@ -80,12 +86,89 @@ bool reaches(const BoundedSurface& s, int j, double radius, const Eigen::Vector3
 
 void add(std::vector<Candidate>& out, Candidate c) { out.push_back(std::move(c)); }
 
+// The canonical quadric sum q_i x_i^2 = 1 of a bounded surface along the line p + t d (both in
+// canonical coordinates): its two crossings t0 < t1, or false.
+bool crossings(const BoundedSurface& s, const Eigen::Vector3d& p, const Eigen::Vector3d& d, double& t0, double& t1) {
+  const Eigen::Vector3d& q = s.form.q;
+  const double a = (q.array() * d.array() * d.array()).sum();
+  const double b = 2.0 * (q.array() * p.array() * d.array()).sum();
+  const double c = (q.array() * p.array() * p.array()).sum() - 1.0;
+  if (!(std::abs(a) > 0)) return false;
+  const double disc = b * b - 4 * a * c;
+  if (!(disc > 0)) return false;
+  const double h = -0.5 * (b + std::copysign(std::sqrt(disc), b));
+  t0 = h / a;
+  t1 = c / h;
+  if (t1 < t0) std::swap(t0, t1);
+  return std::isfinite(t0) && std::isfinite(t1);
+}
+
+// Both points (canonical) within the cluster's extent grown by tol.
+bool within(const BoundedSurface& s, const Eigen::Vector3d& a, const Eigen::Vector3d& b, double tol, std::string& why) {
+  for (const Eigen::Vector3d* p : {&a, &b})
+    for (int k = 0; k < 3; ++k)
+      if ((*p)(k) < s.lo(k) - tol || (*p)(k) > s.hi(k) + tol) {
+        why = "cluster " + std::to_string(s.cluster) + " does not reach the contact point " +
+              (p == &a ? "0" : "1") + " along axis " + std::to_string(k + 1) + " (extent " + mm(s.lo(k)) +
+              " .. " + mm(s.hi(k)) + ", contact at " + mm((*p)(k)) + ")";
+        return false;
+      }
+  return true;
+}
+
+// A pose key to skip search candidates that repeat a paper pattern.
+bool same_pose(const Eigen::Isometry3d& a, const Eigen::Isometry3d& b) {
+  return (a.translation() - b.translation()).norm() < 1e-9 && (a.linear() - b.linear()).norm() < 1e-9;
+}
+
+// Search candidates on one surface: for each closing axis j (both signs), grasp points p'
+// (canonical) and the approach turned about the closing axis from axis `ref` towards axis `side`.
+void search_surface(std::vector<Candidate>& out, std::size_t first, const BoundedSurface& s, GraspSurface type,
+                    const std::vector<int>& closing_axes, const std::vector<std::vector<Eigen::Vector3d>>& points,
+                    const CandidateOptions& o) {
+  const Eigen::Matrix3d& R = s.form.axes;
+  int pattern = pattern_count(type);
+  for (std::size_t jj = 0; jj < closing_axes.size(); ++jj) {
+    const int j = closing_axes[jj];
+    const int ref = j == 0 ? 1 : 0, side = 3 - j - ref;
+    for (const Eigen::Vector3d& p : points[jj]) {
+      double t0, t1;
+      if (!crossings(s, p, Eigen::Vector3d::Unit(j), t0, t1)) continue;
+      const Eigen::Vector3d c0 = p + t0 * Eigen::Vector3d::Unit(j), c1 = p + t1 * Eigen::Vector3d::Unit(j);
+      const Eigen::Vector3d mid = 0.5 * (c0 + c1);
+      std::string why;
+      const bool on = within(s, c0, c1, o.reach_tolerance, why);
+      for (int sc = 0; sc < 2; ++sc)
+        for (int a = 0; a < o.angles; ++a) {
+          const double th = 2.0 * M_PI * a / o.angles;
+          Candidate c;
+          c.surface = type;
+          c.clusters = {s.cluster};
+          c.nodes = {s.node};
+          c.X_OG = gripper_frame(s.form.center + R * mid, std::cos(th) * R.col(ref) + std::sin(th) * R.col(side),
+                                 (sc ? -1.0 : 1.0) * R.col(j));
+          bool dup = false;
+          for (std::size_t k = first; k < out.size() && !dup; ++k) dup = same_pose(out[k].X_OG, c.X_OG);
+          if (dup) continue;
+          c.pattern = pattern++;
+          c.width = t1 - t0;
+          c.on_surface = on;
+          c.reason = on ? "" : why;
+          add(out, std::move(c));
+        }
+    }
+  }
+}
+
 }  // namespace
 
 std::vector<Candidate> generate_candidates(const SurfaceSet& set, const CandidateOptions& o) {
+  if (o.search && (o.angles < 4 || o.angles > 32 || o.angles % 4 != 0 || !(o.pad_width > 0)))
+    throw std::invalid_argument("candidate options: angles must be a multiple of 4 in 4..32, pad_width > 0");
   std::vector<Candidate> out;
   for (const BoundedSurface& s : set.surfaces) {
     const Eigen::Matrix3d& R = s.form.axes;
+    const std::size_t first = out.size();
     if (s.type == QuadricType::kEllipsoid) {
       // IV-A: 6 approach directions x 4 closing directions.
       int pattern = 0;
@@ -106,6 +189,13 @@ std::vector<Candidate> generate_candidates(const SurfaceSet& set, const Candidat
               add(out, std::move(c));
             }
           }
+      if (o.search) {
+        // At the centre. (Grasp points moved towards a partial cluster's centroid were tried:
+        // on the teapot's handle loop they gave grasps the simulator could not close on, the
+        // handle swinging away from the second pad; docs/method.md.)
+        std::vector<std::vector<Eigen::Vector3d>> pts(3, {Eigen::Vector3d::Zero()});
+        search_surface(out, first, s, GraspSurface::kEllipsoid, {0, 1, 2}, pts, o);
+      }
     } else if (s.type == QuadricType::kEllipticCylinder) {
       // IV-B: middle and +-l/4 along the generatrix x 4 approach x 2 closing.
       const double offsets[3] = {0.0, 0.25 * s.length, -0.25 * s.length};
@@ -128,6 +218,17 @@ std::vector<Candidate> generate_candidates(const SurfaceSet& set, const Candidat
                                      c.reason);
               add(out, std::move(c));
             }
+      if (o.search) {
+        // The middle and +-max(pad, l/4) along the generatrix, kept within the cluster.
+        const double step = std::max(o.pad_width, 0.25 * s.length);
+        std::vector<Eigen::Vector3d> along;
+        for (double off : {0.0, -step, step}) {
+          const double z = zmid + off;
+          if (off == 0.0 || (z - 0.5 * o.pad_width >= s.lo.z() && z + 0.5 * o.pad_width <= s.hi.z()))
+            along.emplace_back(0, 0, z);
+        }
+        search_surface(out, first, s, GraspSurface::kCylinder, {0, 1}, {along, along}, o);
+      }
     } else if (s.type == QuadricType::kOneSheetHyperboloid) {
       if (!s.waist_inside) continue;  // no smallest section on the surface: no constriction
       int pattern = 0;
@@ -147,6 +248,13 @@ std::vector<Candidate> generate_candidates(const SurfaceSet& set, const Candidat
             c.on_surface = reaches(s, j, radius[j], Eigen::Vector3d::Zero(), o, c.reason);
             add(out, std::move(c));
           }
+      if (o.search) {
+        // The waist and +-pad/2 along the axis ("a little higher up the neck").
+        std::vector<Eigen::Vector3d> along;
+        for (double off : {0.0, -0.5 * o.pad_width, 0.5 * o.pad_width})
+          if (off == 0.0 || (off >= s.lo.z() && off <= s.hi.z())) along.emplace_back(0, 0, off);
+        search_surface(out, first, s, GraspSurface::kHyperboloid, {0, 1}, {along, along}, o);
+      }
     }
   }
   for (std::size_t b = 0; b < set.boundaries.size(); ++b) {
@@ -172,6 +280,63 @@ std::vector<Candidate> generate_candidates(const SurfaceSet& set, const Candidat
             add(out, std::move(c));
           }
     }
+    if (!o.search) continue;
+    // The CCP's section, and the sections pad/2 into each surface along the CCP normal, closed
+    // along each axis of the CCP ellipse, the approach turned about the closing axis from the
+    // other ellipse axis towards the CCP normal (90 degrees: along the neck).
+    const std::size_t first = out.size() - 16;
+    const Eigen::Vector3d n = bd.ccp_normal;
+    for (int side = 0; side < 3; ++side) {
+      const double off = side == 0 ? 0.0 : side == 1 ? -0.5 * o.pad_width : 0.5 * o.pad_width;
+      const BoundedSurface& s = set.surfaces[off <= 0 ? bd.cluster_a : bd.cluster_b];
+      const Section& sec = off <= 0 ? bd.section_a : bd.section_b;
+      const Eigen::Vector3d axes[2] = {sec.axis1, sec.axis2};
+      const Eigen::Vector3d at = sec.center + off * n;
+      const Eigen::Matrix3d& R = s.form.axes;
+      for (int j = 0; j < 2; ++j) {
+        const Eigen::Vector3d pc = R.transpose() * (at - s.form.center), dc = R.transpose() * axes[j];
+        double t0, t1;
+        if (!crossings(s, pc, dc, t0, t1)) continue;
+        const Eigen::Vector3d mid = s.form.center + R * (pc + 0.5 * (t0 + t1) * dc);
+        for (int sc = 0; sc < 2; ++sc)
+          for (int a = 0; a < o.angles; ++a) {
+            const double th = 2.0 * M_PI * a / o.angles;
+            Candidate c;
+            c.surface = GraspSurface::kConstriction;
+            c.clusters = {bd.cluster_a, bd.cluster_b};
+            c.nodes = {set.surfaces[bd.cluster_a].node, set.surfaces[bd.cluster_b].node};
+            c.boundary = static_cast<int>(b);
+            c.X_OG = gripper_frame(mid, std::cos(th) * axes[1 - j] + std::sin(th) * n, (sc ? -1.0 : 1.0) * axes[j]);
+            bool dup = false;
+            for (std::size_t k = first; k < out.size() && !dup; ++k) dup = same_pose(out[k].X_OG, c.X_OG);
+            if (dup) continue;
+            c.pattern = static_cast<int>(out.size() - first);
+            c.width = t1 - t0;
+            add(out, std::move(c));
+          }
+      }
+    }
+  }
+  return out;
+}
+
+std::vector<Candidate> generate_profile_candidates(const std::vector<ProfileConstriction>& constrictions, int angles) {
+  if (angles < 1 || angles > 64) throw std::invalid_argument("profile candidates: angles must be in 1..64");
+  std::vector<Candidate> out;
+  for (std::size_t k = 0; k < constrictions.size(); ++k) {
+    const ProfileConstriction& pc = constrictions[k];
+    const Eigen::Vector3d mid = 0.5 * (pc.point0 + pc.point1), side = pc.axis.cross(pc.closing).normalized();
+    for (int sc = 0; sc < 2; ++sc)
+      for (int a = 0; a < angles; ++a) {
+        const double th = 2.0 * M_PI * a / angles;
+        Candidate c;
+        c.surface = GraspSurface::kProfile;
+        c.pattern = sc * angles + a;
+        c.profile = static_cast<int>(k);
+        c.X_OG = gripper_frame(mid, std::cos(th) * side - std::sin(th) * pc.axis, (sc ? -1.0 : 1.0) * pc.closing);
+        c.width = pc.width;
+        add(out, std::move(c));
+      }
   }
   return out;
 }

@@ -15,6 +15,7 @@
 #pragma once
 
 #include "surfaces/planar.hpp"
+#include "surfaces/profile.hpp"
 #include "surfaces/surfaces.hpp"
 
 #include <Eigen/Geometry>
@@ -25,9 +26,15 @@
 namespace quadgrasp {
 
 /// The surface a candidate grasps. Values equal the bus's grasp_candidate.surface_type.
-enum class GraspSurface : int { kEllipsoid = 1, kCylinder = 2, kHyperboloid = 3, kConstriction = 4, kPlanar = 5 };
-/// "ellipsoid", "cylinder", "hyperboloid", "constriction", "planar"
+/// kPlanar and kProfile are not in the paper: a planar pair (surfaces/planar.hpp) and a
+/// constriction found from the mesh's width profile (surfaces/profile.hpp).
+enum class GraspSurface : int {
+  kEllipsoid = 1, kCylinder = 2, kHyperboloid = 3, kConstriction = 4, kPlanar = 5, kProfile = 6
+};
+/// "ellipsoid", "cylinder", "hyperboloid", "constriction", "planar", "profile"
 const char* to_string(GraspSurface s);
+/// A grasp on a constricted part: a hyperboloid's waist, a constriction, a width-profile neck.
+bool is_constriction(GraspSurface s);
 /// Number of the paper's candidate patterns of the type: 24, 24, 8, 16 (0 for planar pairs).
 int pattern_count(GraspSurface s);
 
@@ -39,6 +46,7 @@ struct Candidate {
   int boundary = -1;               // index into SurfaceSet::boundaries for a constriction
   int planar_pair = -1;            // index into the planar pairs for a planar grasp (clusters
                                    // then holds its two region indices)
+  int profile = -1;                // index into the width-profile constrictions (no clusters)
   Eigen::Isometry3d X_OG = Eigen::Isometry3d::Identity();
   double width = 0.0;              // object width along the closing axis from the quadric, m
   /// False when the quadric's contact points lie outside the bounded surface (the cluster does
@@ -62,6 +70,15 @@ struct CandidateOptions {
   double reach_fraction = 0.9;
   /// ...and within this distance of it along the other axes, m.
   double reach_tolerance = 0.002;
+  /// The search beyond the paper's patterns (docs/method.md, "The grasp search"): after each
+  /// surface's paper patterns, the approach turned about each closing axis every 360/angles
+  /// degrees, at the paper's grasp point and at points along the surface: a cylinder's middle and
+  /// +-max(pad, l/4), a hyperboloid's waist and +-pad/2 along its axis, a constriction's CCP and
+  /// +-pad/2 along its normal (into each surface). The width and grasp point come from the
+  /// quadric's two crossings of the closing line. false: the paper's patterns only.
+  bool search = false;
+  int angles = 8;                  // a multiple of 4 (the paper's directions are among them)
+  double pad_width = 0.02;         // m, sets the spacing of the grasp points
 };
 
 /// All candidates of one level, in a fixed order (surfaces by cluster index, then boundaries).
@@ -78,6 +95,13 @@ struct PlanarCandidateOptions {
   double spacing = 0.01;           // m: the lattice of points tried over the overlap
   double min_separation = 0.03;    // m: between the points kept for one direction
 };
+
+/// Candidates on width-profile constrictions, in order, then closing sign, then approach
+/// direction (pattern = sign * angles + direction): the grasp point midway between the two
+/// extreme section points, closing along the constriction's direction, the approach turned
+/// about the closing axis every 360/angles degrees from the horizontal (axis x closing) towards
+/// -axis (90 degrees: from above).
+std::vector<Candidate> generate_profile_candidates(const std::vector<ProfileConstriction>& constrictions, int angles);
 
 /// Candidates on planar pairs, in pair order, then direction, then point, then closing sign
 /// (pattern = (direction * positions + point) * 2 + sign). The grasp point lies in the

@@ -5,7 +5,9 @@
 #include "collision/collision.hpp"
 #include "contact/stability.hpp"
 #include "handfit/handfit.hpp"
+#include "quadric/moments.hpp"
 #include "surfaces/planar.hpp"
+#include "surfaces/profile.hpp"
 #include "surfaces/surfaces.hpp"
 
 #include <algorithm>
@@ -22,6 +24,7 @@
 #include <sstream>
 #include <system_error>
 #include <thread>
+#include <tuple>
 
 namespace quadgrasp {
 
@@ -38,6 +41,8 @@ const char* to_string(CandidateStatus s) {
   }
   return "unknown";
 }
+
+const char* to_string(CandidateMode m) { return m == CandidateMode::kPaper ? "paper" : "search"; }
 
 const char* to_string(PlanStatus s) {
   switch (s) {
@@ -87,6 +92,11 @@ void PlannerSettings::validate() const {
   require(finite_positive(grip_force) && grip_force <= 1e4, "grip_force", grip_force, "must be in (0, 1e4] N");
   require(std::isfinite(object_mass_kg) && object_mass_kg >= 0, "object_mass_kg", object_mass_kg,
           "must be finite and >= 0 kg (0 = no lift check)");
+  require(candidates == CandidateMode::kSearch || candidates == CandidateMode::kPaper, "candidates",
+          static_cast<int>(candidates), "must be 0 (search) or 1 (paper)");
+  require(search_angles >= 4 && search_angles <= 32 && search_angles % 4 == 0, "search_angles", search_angles,
+          "must be a multiple of 4 in 4..32");
+  require(search_fits >= 1 && search_fits <= 1000, "search_fits", search_fits, "must be in 1..1000");
   require(static_cast<int>(stress_method) >= 0 && static_cast<int>(stress_method) <= 3, "stress_method",
           static_cast<int>(stress_method), "must be 0..3");
   require(finite_positive(approach_margin) && approach_margin <= 0.05, "approach_margin", approach_margin,
@@ -97,8 +107,8 @@ void PlannerSettings::validate() const {
           handfit_max_evaluations, "must be in 1..10000");
   require(finite_positive(handfit_tolerance), "handfit_tolerance", handfit_tolerance, "must be > 0");
   require(max_candidates >= 0, "max_candidates", max_candidates, "must be >= 0");
-  require(surface_types >= 0 && surface_types < 64, "surface_types", surface_types,
-          "must be a bitmask of 1 << 1..5");
+  require(surface_types >= 0 && surface_types < 128, "surface_types", surface_types,
+          "must be a bitmask of 1 << 1..6");
   require(threads >= 0 && threads <= 64, "threads", threads, "must be in 0..64 (0 = one per core, at most 8)");
   if (!X_WO.matrix().allFinite()) throw PlanError("planner settings: the placement X_WO is not finite");
   const Eigen::Matrix3d R = X_WO.linear();
@@ -232,7 +242,7 @@ std::string twin_key(const Candidate& c, double level) {
   std::ostringstream k;
   k << static_cast<int>(c.surface) << ':' << level;
   for (int n : c.nodes) k << ':' << n;
-  k << ':' << c.planar_pair;
+  k << ':' << c.planar_pair << ':' << c.profile;
   const Eigen::Vector3d p = c.X_OG.translation(), a = c.X_OG.linear().col(2);
   Eigen::Vector3d y = c.X_OG.linear().col(1);
   for (int i = 0; i < 3; ++i) {
@@ -293,6 +303,9 @@ struct Item {
   std::string tkey;                  // its twin key (when `fit`)
   std::size_t primary = 0;           // the item whose hand fit it has (itself for a primary)
   bool has_twins = false;
+  bool search = false;               // a search candidate (not one of the paper's patterns)
+  bool probed = false;               // passed the checks up to the first-touch probe
+  double proxy = 0.0;                // e_n sum of the first-touch probe at the generated pose, m
   std::optional<Exclusion> fit_ex;   // a primary's hand fit, contact and stability verdict
   PlanCandidate fitted;              // a primary with twins: its candidate as fitted
   // The object model the pads press on.
@@ -304,6 +317,64 @@ struct Item {
   double ms_collision = 0, ms_contact = 0, ms_handfit = 0, ms_reach = 0;
   std::exception_ptr error;          // raised while evaluating it
 };
+
+// A width-profile constriction as the pads see it: on each side of the plane through the grasp
+// point across the closing axis, the quadric fitted (Taubin) to the faces near the extreme
+// section point, bounded by their extent; and those faces (the target).
+struct ProfileTarget {
+  Constriction cons;
+  std::vector<QuadricPatch> patches;
+  std::vector<int> faces;  // sorted
+};
+
+// The faces within the pad's half-diagonal (and the pad depth) of each extreme point, on its
+// side; false when a side has too few faces for a fit.
+bool profile_target(const Mesh& mesh, const ProfileConstriction& pc, double pad_w, double pad_l, ProfileTarget& t) {
+  const Eigen::Vector3d mid = 0.5 * (pc.point0 + pc.point1);
+  const double r = 0.5 * std::hypot(pad_w, pad_l) + 0.004;
+  Quadric q[2];
+  t.patches.assign(2, QuadricPatch{});
+  for (int side = 0; side < 2; ++side) {
+    const Eigen::Vector3d& p = side == 0 ? pc.point0 : pc.point1;
+    const double sgn = side == 0 ? -1.0 : 1.0;
+    Moments m;
+    bool any = false;
+    Eigen::Vector3d lo = Eigen::Vector3d::Constant(INFINITY), hi = Eigen::Vector3d::Constant(-INFINITY);
+    int count = 0;
+    for (std::size_t f = 0; f < mesh.num_faces(); ++f) {
+      const auto& tri = mesh.triangles[f];
+      const Eigen::Vector3d c = (mesh.vertices[tri[0]] + mesh.vertices[tri[1]] + mesh.vertices[tri[2]]) / 3.0;
+      if ((c - p).norm() > r || sgn * pc.closing.dot(c - mid) <= 0 || !(mesh.face_areas[f] > 0)) continue;
+      const Moments mt = Moments::triangle(mesh.vertices[tri[0]], mesh.vertices[tri[1]], mesh.vertices[tri[2]]);
+      m = any ? merge_about_first(m, mt) : mt;
+      any = true;
+      ++count;
+      t.faces.push_back(static_cast<int>(f));
+      for (int k = 0; k < 3; ++k) {
+        lo = lo.cwiseMin(mesh.vertices[tri[k]] - p);
+        hi = hi.cwiseMax(mesh.vertices[tri[k]] - p);
+      }
+    }
+    if (count < 6) return false;
+    const FitResult fit = fit_taubin(m);
+    if (!fit.ok) return false;
+    q[side] = fit.quadric;
+    QuadricPatch& patch = t.patches[side];
+    patch.quadric = fit.quadric;
+    patch.center = p;
+    patch.lo = lo - Eigen::Vector3d::Constant(0.002);
+    patch.hi = hi + Eigen::Vector3d::Constant(0.002);
+    patch.has_plane = true;
+    patch.plane_point = mid;
+    patch.plane_normal = -sgn * pc.closing;
+  }
+  t.cons.first = q[0];
+  t.cons.second = q[1];
+  t.cons.plane_point = mid;
+  t.cons.plane_normal = pc.closing;
+  std::sort(t.faces.begin(), t.faces.end());
+  return true;
+}
 
 // The faces of one (level, clusters) target, built once by the first candidate that needs them.
 struct TargetSlot {
@@ -421,12 +492,21 @@ PlanResult Planner::plan(const PlanRequest& request) {
   }
   stage_done("surfaces");
 
+  // Support plane in O.
+  const Eigen::Isometry3d X_OW = S.X_WO.inverse();
+  const Eigen::Vector3d plane_p = X_OW * Eigen::Vector3d(0, 0, S.support_plane_height);
+  const Eigen::Vector3d plane_n = X_OW.linear() * Eigen::Vector3d::UnitZ();
+
   // ---- candidates, each surface once (the finest level it appears at) ----
   std::vector<Work> work;
   {
     std::set<std::vector<int>> seen;  // (surface type, pattern, nodes...)
+    CandidateOptions co;
+    co.search = S.candidates == CandidateMode::kSearch;
+    co.angles = S.search_angles;
+    co.pad_width = G.pad.width_m;
     for (double l : levels) {
-      for (Candidate& c : generate_candidates(obj->surfaces.at(l))) {
+      for (Candidate& c : generate_candidates(obj->surfaces.at(l), co)) {
         std::vector<int> key{static_cast<int>(c.surface), c.pattern};
         key.insert(key.end(), c.nodes.begin(), c.nodes.end());
         if (!seen.insert(key).second) continue;
@@ -437,7 +517,8 @@ PlanResult Planner::plan(const PlanRequest& request) {
   }
   // Planar pairs (not a clustering level: level 0), after the quadric surfaces.
   std::vector<PlanarPair> planar_pairs;
-  if (!S.surface_types || (S.surface_types & (1 << static_cast<int>(GraspSurface::kPlanar)))) {
+  if (S.candidates == CandidateMode::kSearch &&
+      (!S.surface_types || (S.surface_types & (1 << static_cast<int>(GraspSurface::kPlanar))))) {
     planar_pairs = find_planar_pairs(mesh, obj->planar, G.stroke.max_opening_m);
     PlanarCandidateOptions po;
     po.pad_width = G.pad.width_m;
@@ -445,6 +526,22 @@ PlanResult Planner::plan(const PlanRequest& request) {
     po.spacing = 0.5 * G.pad.width_m;
     po.min_separation = G.pad.length_m;
     for (Candidate& c : generate_planar_candidates(planar_pairs, po)) work.push_back({std::move(c), 0.0});
+  }
+  // Constrictions from the width profile along the vertical (not a clustering level: level 0),
+  // each with a local quadric fitted on either side where the pads touch.
+  std::vector<ProfileTarget> profile_targets;
+  if (S.candidates == CandidateMode::kSearch &&
+      (!S.surface_types || (S.surface_types & (1 << static_cast<int>(GraspSurface::kProfile))))) {
+    ProfileOptions po;
+    po.max_width = G.stroke.max_opening_m - 2 * S.approach_margin;
+    std::vector<ProfileConstriction> found = find_profile_constrictions(mesh, plane_n, po), kept;
+    for (const ProfileConstriction& pc : found) {
+      ProfileTarget t;
+      if (!profile_target(mesh, pc, G.pad.width_m, G.pad.length_m, t)) continue;
+      profile_targets.push_back(std::move(t));
+      kept.push_back(pc);
+    }
+    for (Candidate& c : generate_profile_candidates(kept, S.search_angles)) work.push_back({std::move(c), 0.0});
   }
   stage_done("candidates");
   if (work.empty()) {
@@ -458,10 +555,6 @@ PlanResult Planner::plan(const PlanRequest& request) {
     return res;
   }
 
-  // Support plane in O.
-  const Eigen::Isometry3d X_OW = S.X_WO.inverse();
-  const Eigen::Vector3d plane_p = X_OW * Eigen::Vector3d(0, 0, S.support_plane_height);
-  const Eigen::Vector3d plane_n = X_OW.linear() * Eigen::Vector3d::UnitZ();
 
   auto since = [](Clock::time_point t) {
     return std::chrono::duration<double, std::milli>(Clock::now() - t).count();
@@ -512,9 +605,10 @@ PlanResult Planner::plan(const PlanRequest& request) {
   std::deque<TargetSlot> target_slots;
   std::vector<std::size_t> slot_of(n);
   {
-    std::map<std::pair<double, std::vector<int>>, std::size_t> slots;
+    std::map<std::tuple<double, std::vector<int>, int>, std::size_t> slots;
     for (std::size_t i = 0; i < n; ++i) {
-      auto [at, inserted] = slots.emplace(std::make_pair(work[i].level, work[i].cand.clusters), target_slots.size());
+      auto [at, inserted] =
+          slots.emplace(std::make_tuple(work[i].level, work[i].cand.clusters, work[i].cand.profile), target_slots.size());
       if (inserted) target_slots.emplace_back();
       slot_of[i] = at->second;
     }
@@ -525,6 +619,8 @@ PlanResult Planner::plan(const PlanRequest& request) {
       if (work[i].cand.surface == GraspSurface::kPlanar) {
         for (int k : work[i].cand.clusters)
           s.faces.insert(s.faces.end(), obj->planar[k].faces.begin(), obj->planar[k].faces.end());
+      } else if (work[i].cand.surface == GraspSurface::kProfile) {
+        s.faces = profile_targets[work[i].cand.profile].faces;
       } else {
         const Approximation& ap = obj->approx.at(work[i].level);
         for (int k : work[i].cand.clusters)
@@ -565,6 +661,29 @@ PlanResult Planner::plan(const PlanRequest& request) {
     r.collides = r.collides || rp.collides;
     r.object_triangles_hit += rp.object_triangles_hit;
     return r;
+  };
+
+  // Collision at the approach opening, and along the approach path (the last check before the
+  // hand fit; for a search candidate only once it is among its surface's best by the probe).
+  const auto approach_check = [&](std::size_t i, Item& it) {
+    PlanCandidate& pc = it.pc;
+    const auto exclude = [&it](CandidateStatus s, std::string why) { it.ex = Exclusion{s, std::move(why)}; };
+    it.target = &target_of(i);
+    const auto t0 = Clock::now();
+    {
+      const CollisionResult cr = gripper_hits(pc.X_OG, pc.opening, 0.0, true, *it.target);
+      it.ms_collision += since(t0);
+      if (cr.collides) {
+        pc.collision_flags |= cr.flags;
+        exclude(CandidateStatus::kCollision, cr.part.empty() ? std::string("gripper collides")
+                                                              : "the " + cr.part + " hits the object " +
+                                                                    ((cr.flags & 4) && !(cr.flags & 1)
+                                                                         ? "on the approach path"
+                                                                         : "outside the target surface"));
+        return;
+      }
+    }
+    it.fit = true;
   };
 
   // ---- phase 1: the checks before the hand fit ----
@@ -647,6 +766,13 @@ PlanResult Planner::plan(const PlanRequest& request) {
         q.plane_normal = k == 0 ? pp.normal : Eigen::Vector3d(-pp.normal);
       }
       pc.surface_patches = it.patches;
+    } else if (c.surface == GraspSurface::kProfile) {
+      const ProfileTarget& t = profile_targets[c.profile];
+      it.two = true;
+      it.cons = t.cons;
+      it.q1 = &it.cons.first;
+      it.patches = t.patches;
+      pc.surface_patches = it.patches;
     } else {
       const Approximation& ap = obj->approx.at(w.level);
       const SurfaceSet& ss = obj->surfaces.at(w.level);
@@ -687,6 +813,7 @@ PlanResult Planner::plan(const PlanRequest& request) {
       }
       pc.contact_width = probe - p0.gap_min - p1.gap_min;
       pc.opening = pc.contact_width + 2 * S.approach_margin;
+      it.proxy = p0.e_n + p1.e_n;
       if (pc.opening > G.stroke.max_opening_m || pc.contact_width < G.stroke.min_opening_m) {
         exclude(CandidateStatus::kStroke, "object " + num(pc.contact_width * 1e3, 3) +
                                               " mm wide under the pads (" + num(pc.opening * 1e3, 3) +
@@ -697,24 +824,10 @@ PlanResult Planner::plan(const PlanRequest& request) {
       }
     }
 
-    // Collision at the approach opening, and along the approach path.
-    it.target = &target_of(i);
-    t0 = Clock::now();
-    {
-      const CollisionResult cr = gripper_hits(pc.X_OG, pc.opening, 0.0, true, *it.target);
-      it.ms_collision += since(t0);
-      if (cr.collides) {
-        pc.collision_flags |= cr.flags;
-        exclude(CandidateStatus::kCollision, cr.part.empty() ? std::string("gripper collides")
-                                                              : "the " + cr.part + " hits the object " +
-                                                                    ((cr.flags & 4) && !(cr.flags & 1)
-                                                                         ? "on the approach path"
-                                                                         : "outside the target surface"));
-        return;
-      }
-    }
-    it.fit = true;
     it.tkey = twin_key(c, w.level);
+    it.search = c.surface == GraspSurface::kPlanar || c.pattern >= pattern_count(c.surface);
+    it.probed = true;
+    if (!it.search) approach_check(i, it);
   };
 
   // ---- the hand fit, contact and stability (a primary) ----
@@ -965,9 +1078,52 @@ PlanResult Planner::plan(const PlanRequest& request) {
       if (items[i].error) first_error = std::min(first_error, i);
   };
 
+  // The surface a candidate is on: its type, level and clusters (or planar pair).
+  const auto surface_key = [&](std::size_t i) {
+    std::ostringstream k;
+    k << static_cast<int>(work[i].cand.surface) << ':' << work[i].level << ':' << work[i].cand.planar_pair << ':'
+      << work[i].cand.profile;
+    for (int c : work[i].cand.clusters) k << ':' << c;
+    return k.str();
+  };
+
   std::vector<std::size_t> todo(n);
   for (std::size_t i = 0; i < n; ++i) todo[i] = i;
   run_phase(todo, precheck);
+
+  // ---- phase 1b: the search's budget for the collision check ----
+  // Of each surface's search candidates that passed the probe, those of the 2 x search_fits twin
+  // keys with the largest e_n at first touch go on to the collision check; the others are
+  // excluded with that reason (the paper's patterns are all checked).
+  {
+    std::map<std::string, std::vector<std::size_t>> by_surface;
+    for (std::size_t i = 0; i < first_error; ++i) {
+      const Item& it = items[i];
+      if (!it.search || !it.probed || it.ex) continue;
+      by_surface[surface_key(i)].push_back(i);
+    }
+    std::vector<std::size_t> next;
+    for (auto& [key, list] : by_surface) {
+      std::stable_sort(list.begin(), list.end(), [&](std::size_t a, std::size_t b) {
+        if (std::abs(items[a].proxy - items[b].proxy) > 1e-12) return items[a].proxy > items[b].proxy;
+        return a < b;
+      });
+      std::set<std::string> keys;
+      for (std::size_t i : list) {
+        Item& it = items[i];
+        if (keys.count(it.tkey) || static_cast<int>(keys.size()) < 2 * S.search_fits) {
+          keys.insert(it.tkey);
+          next.push_back(i);
+        } else {
+          it.ex = Exclusion{CandidateStatus::kOther, "not checked: " + std::to_string(2 * S.search_fits) +
+                                                         " search grasps on this surface have a larger e_n at first "
+                                                         "touch (" + num(it.proxy * 1e3, 3) + " mm here)"};
+        }
+      }
+    }
+    std::sort(next.begin(), next.end());
+    run_phase(next, approach_check);
+  }
 
   // ---- phase 2: the primary of each twin key ----
   // A candidate and its finger-swapped twin (the same grasp with the closing direction reversed,
@@ -988,6 +1144,37 @@ PlanResult Planner::plan(const PlanRequest& request) {
         twins.push_back(i);
       }
     }
+  }
+  // ---- phase 2b: the search's budget ----
+  // Of each surface's search candidates that passed the checks, the search_fits with the largest
+  // e_n at first touch (the probe above, at the generated pose) go on to the hand fit; the
+  // others are excluded with that reason. The paper's patterns are always fitted.
+  {
+    std::map<std::string, std::vector<std::size_t>> by_surface;
+    for (std::size_t i : primaries) {
+      const Item& it = items[i];
+      if (!it.search) continue;
+      by_surface[surface_key(i)].push_back(i);
+    }
+    std::set<std::size_t> capped;
+    for (auto& [key, list] : by_surface) {
+      if (static_cast<int>(list.size()) <= S.search_fits) continue;
+      std::stable_sort(list.begin(), list.end(), [&](std::size_t a, std::size_t b) {
+        if (std::abs(items[a].proxy - items[b].proxy) > 1e-12) return items[a].proxy > items[b].proxy;
+        return a < b;
+      });
+      for (std::size_t r = S.search_fits; r < list.size(); ++r) {
+        Item& it = items[list[r]];
+        it.fit_ex = Exclusion{CandidateStatus::kOther,
+                              "not fitted: " + std::to_string(S.search_fits) + " search candidates on this surface have a "
+                              "larger e_n at first touch (" + num(it.proxy * 1e3, 3) + " mm here)"};
+        it.ex = it.fit_ex;
+        it.fitted = it.pc;
+        capped.insert(list[r]);
+      }
+    }
+    primaries.erase(std::remove_if(primaries.begin(), primaries.end(), [&](std::size_t i) { return capped.count(i) > 0; }),
+                    primaries.end());
   }
 
   // ---- phase 3: the primaries ----

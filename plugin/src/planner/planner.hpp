@@ -41,6 +41,12 @@ class PlanError : public std::invalid_argument {
   using std::invalid_argument::invalid_argument;
 };
 
+/// Which candidates are generated (values equal the bus's planner_settings.CANDIDATES_*):
+/// kSearch (the default) the paper's patterns and the search beyond them plus planar pairs
+/// (docs/method.md, "The grasp search"); kPaper the paper's fixed patterns only (section IV).
+enum class CandidateMode : int { kSearch = 0, kPaper = 1 };
+const char* to_string(CandidateMode m);  // "search", "paper"
+
 /// How e_n is computed (values equal the bus's planner_settings.METHOD_*).
 enum class StressMethod : int { kAuto = 0, kClosedForm = 1, kNumericQuadric = 2, kNumericMesh = 3 };
 
@@ -55,6 +61,11 @@ struct PlannerSettings {
   /// docs/method.md section 7); 0 = no check (the mass is unknown).
   double object_mass_kg = 0.0;
   StressMethod stress_method = StressMethod::kAuto;  // auto = numeric on the fitted quadric(s)
+  CandidateMode candidates = CandidateMode::kSearch;
+  int search_angles = 8;           // approach directions about each closing axis (4..32, x4)
+  /// Of each surface's search candidates that pass the checks before the hand fit, this many
+  /// (the largest e_n at first touch) are fitted; the paper's patterns always are. 1..1000.
+  int search_fits = 4;
   GripperModel gripper = default_gripper();
   ArmModel arm = pa10_default();
   /// Each pad starts this far from the surface (the approach opening is the width + 2x), m.
@@ -66,7 +77,7 @@ struct PlannerSettings {
   /// Return at most this many candidates (valid first); 0 = all.
   int max_candidates = 0;
   std::uint64_t seed = 0;          // IK random seeds (0 = the fixed default)
-  /// Bitmask of 1 << GraspSurface values (1..5); 0 = all.
+  /// Bitmask of 1 << GraspSurface values (1..6); 0 = all.
   int surface_types = 0;
   bool support_plane = true;       // the table top under the object
   /// The object's pose on the table, W = the PA10 base frame. Default: the arm file's placement.
@@ -188,7 +199,7 @@ struct PlanResult {
   Eigen::Vector3d com = Eigen::Vector3d::Zero();  // O, m
   double rho = 0.0;                // m, largest vertex distance from the centre of mass
   int generated = 0, valid = 0;
-  std::array<int, 6> generated_by_type{}, valid_by_type{};  // indexed by GraspSurface value
+  std::array<int, 7> generated_by_type{}, valid_by_type{};  // indexed by GraspSurface value
   std::array<int, 8> excluded_by_status{};                  // indexed by CandidateStatus value
   std::vector<PlanCandidate> candidates;  // valid by rank, then the excluded in id order
   const PlanCandidate* best(GraspSurface s) const;         // best valid of a type, or null

@@ -8,6 +8,7 @@
 #include <Eigen/Geometry>
 
 #include <algorithm>
+#include <initializer_list>
 #include <chrono>
 #include <cmath>
 #include <cstdio>
@@ -395,7 +396,6 @@ std::string candidate_caption(const PlanCandidate& c) {
 }
 
 namespace {
-bool is_constriction(GraspSurface s) { return s == GraspSurface::kHyperboloid || s == GraspSurface::kConstriction; }
 const PlanCandidate* best_of(const PlanResult& plan, bool constriction) {
   const PlanCandidate* best = nullptr;
   for (const PlanCandidate& c : plan.candidates) {
@@ -866,16 +866,19 @@ Image Renderer::contact_sheet(const Mesh& mesh, const std::vector<int>& face_clu
   };
   const PlanCandidate* cv = best_convex(plan);
   const PlanCandidate* cc = best_constriction(plan);
-  auto why = [&](int type_a, int type_b, const char* kinds) {
-    const int gen = plan.generated_by_type[type_a] + plan.generated_by_type[type_b];
+  auto why = [&](std::initializer_list<GraspSurface> types, const char* kinds) {
+    int gen = 0;
+    for (GraspSurface t : types) gen += plan.generated_by_type[static_cast<int>(t)];
     return gen == 0 ? std::string("no ") + kinds + " candidate generated"
                     : std::to_string(gen) + " " + kinds + " candidates generated, none valid";
   };
   const std::string cl_title = prefix + "clusters (" + std::to_string(nclusters) + ")" +
                                (cluster_note.empty() ? "" : ", " + cluster_note);
-  Panel panels[2] = {{cv, prefix + "best convex grasp", "no valid convex grasp", why(1, 2, "ellipsoid/cylinder")},
+  using GS = GraspSurface;
+  Panel panels[2] = {{cv, prefix + "best convex grasp", "no valid convex grasp",
+                      why({GS::kEllipsoid, GS::kCylinder, GS::kPlanar}, "ellipsoid/cylinder/planar")},
                      {cc, prefix + "best constriction grasp", "no valid constriction grasp",
-                      why(3, 4, "hyperboloid/constriction")}};
+                      why({GS::kHyperboloid, GS::kConstriction, GS::kProfile}, "hyperboloid/constriction/profile")}};
   const double fs = impl_->font();
   const int w = impl_->opt.width;
   int lines = render_detail::caption_line_count({cl_title}, w, fs);

@@ -227,6 +227,10 @@ PlannerSettings settings_from_message(const quadgrasp::planner_settings& m, cons
   if (m.stress_method < 0 || m.stress_method > 3)
     throw PlanError("planner settings: stress_method must be 0..3, got " + std::to_string(m.stress_method));
   if (m.stress_method != 0) s.stress_method = static_cast<StressMethod>(m.stress_method);
+  if (m.candidates != quadgrasp::planner_settings::CANDIDATES_SEARCH &&
+      m.candidates != quadgrasp::planner_settings::CANDIDATES_PAPER)
+    throw PlanError("planner settings: candidates must be 0 (search) or 1 (paper), got " + std::to_string(m.candidates));
+  s.candidates = static_cast<CandidateMode>(m.candidates);
   // Gripper overrides: a negative or non-finite value is an error, not "default".
   const std::pair<double, const char*> overrides[] = {{m.stroke_m, "stroke_m"},
                                                       {m.pad_width_m, "pad_width_m"},
@@ -258,8 +262,8 @@ PlannerSettings settings_from_message(const quadgrasp::planner_settings& m, cons
   s.max_candidates = 0;  // the service trims the reply itself (see plan())
   s.seed = static_cast<std::uint64_t>(m.seed);
   if (m.surface_types != 0) {
-    if (m.surface_types & ~0x3e)
-      throw PlanError("planner settings: surface_types must be a mask of 1 << 1..5, got " +
+    if (m.surface_types & ~0x7e)
+      throw PlanError("planner settings: surface_types must be a mask of 1 << 1..6, got " +
                       std::to_string(m.surface_types));
     s.surface_types = m.surface_types;
   }
@@ -695,6 +699,8 @@ quadgrasp::grasp_plan PlannerService::plan(const quadgrasp::plan_request& r) {
       g.valid_constriction = result->valid_by_type[4];
       g.generated_planar = result->generated_by_type[5];
       g.valid_planar = result->valid_by_type[5];
+      g.generated_profile = result->generated_by_type[6];
+      g.valid_profile = result->valid_by_type[6];
       g.excluded_collision = result->excluded_by_status[1];
       g.excluded_unreachable = result->excluded_by_status[2];
       g.excluded_stroke = result->excluded_by_status[3];

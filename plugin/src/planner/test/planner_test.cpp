@@ -65,9 +65,23 @@ TEST(Planner, SnowmanNeckConstrictionOutranksConvexGrasps) {
   PlanRequest req;
   req.mesh = &mesh;
   req.settings = fast_settings();
+  req.settings.candidates = CandidateMode::kPaper;  // the paper's claim, with the paper's patterns
   const PlanResult r = planner.plan(req);
   ASSERT_EQ(r.status, PlanStatus::kOk) << r.message;
   EXPECT_EQ(r.generated_by_type[4], 16);
+  EXPECT_EQ(r.generated_by_type[5] + r.generated_by_type[6], 0);
+  {
+    // With the search too: the best grasp is on the neck (a constriction or the width
+    // profile's), ahead of every convex one.
+    PlanRequest rs = req;
+    rs.settings.candidates = CandidateMode::kSearch;
+    const PlanResult s = planner.plan(rs);
+    ASSERT_EQ(s.status, PlanStatus::kOk) << s.message;
+    EXPECT_GT(s.generated_by_type[6], 0);
+    EXPECT_GT(s.generated, r.generated);
+    ASSERT_FALSE(s.candidates.empty());
+    EXPECT_TRUE(is_constriction(s.candidates[0].surface)) << to_string(s.candidates[0].surface);
+  }
   const PlanCandidate* cons = r.best(GraspSurface::kConstriction);
   const PlanCandidate* ell = r.best(GraspSurface::kEllipsoid);
   ASSERT_NE(cons, nullptr);
@@ -288,6 +302,7 @@ TEST(Planner, MaxCandidatesAndSurfaceTypeFilter) {
   PlanRequest req;
   req.mesh = &mesh;
   req.settings = fast_settings();
+  req.settings.candidates = CandidateMode::kPaper;
   req.settings.surface_types = 1 << static_cast<int>(GraspSurface::kConstriction);
   req.settings.max_candidates = 3;
   const PlanResult r = planner.plan(req);
@@ -494,11 +509,15 @@ TEST(Planner, SurfacePatchesReproduceThePadContacts) {
   int checked[2] = {0, 0};  // one surface, two
   for (const PlanCandidate& c : r.candidates) {
     if (c.status != CandidateStatus::kValid || c.twin_of != 0) continue;
-    const bool two = c.surface == GraspSurface::kConstriction;
+    const bool two = c.surface == GraspSurface::kConstriction || c.surface == GraspSurface::kProfile ||
+                     c.surface == GraspSurface::kPlanar;
     ASSERT_EQ(c.surface_patches.size(), two ? 2u : 1u) << "#" << c.id;
     ++checked[two];
     for (int i = 0; i < 2; ++i) {
-      const PadContact p = contact_from_patches(c.surface_patches, pad_frame(c.X_OG, c.opening, i), pad, co);
+      // A planar pair's pads press on the mesh itself (its planes bound only the hand fit).
+      const PadFrame f = pad_frame(c.X_OG, c.opening, i);
+      const PadContact p = c.surface == GraspSurface::kPlanar ? contact_from_mesh(mesh, f, pad, co)
+                                                              : contact_from_patches(c.surface_patches, f, pad, co);
       ASSERT_EQ(p.status, ContactStatus::kOk) << "#" << c.id << " pad " << i;
       EXPECT_EQ(p.e_n, c.pads[i].e_n) << "#" << c.id << " pad " << i;
       EXPECT_EQ(p.area, c.pads[i].area) << "#" << c.id << " pad " << i;

@@ -338,10 +338,7 @@ TEST(Render, ContactSheetSaysWhenAKindHasNoValidGrasp) {
   // Only the convex candidates.
   PlanResult convex_only = s.plan;
   convex_only.candidates.erase(std::remove_if(convex_only.candidates.begin(), convex_only.candidates.end(),
-                                              [](const PlanCandidate& c) {
-                                                return c.surface == GraspSurface::kHyperboloid ||
-                                                       c.surface == GraspSurface::kConstriction;
-                                              }),
+                                              [](const PlanCandidate& c) { return is_constriction(c.surface); }),
                                convex_only.candidates.end());
   ASSERT_EQ(best_constriction(convex_only), nullptr);
   std::vector<int> labels(s.mesh.num_faces(), 0);

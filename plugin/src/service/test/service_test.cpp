@@ -244,13 +244,32 @@ TEST(Service, PlanRoundTripAndCache) {
   EXPECT_FALSE(p1.cached);
   ASSERT_GT(p1.num_valid, 0);
   EXPECT_EQ(p1.num_candidates, p1.num_valid);  // excluded ones are not asked for
-  EXPECT_EQ(p1.generated_constriction, 16);
   EXPECT_EQ(p1.num_generated, p1.generated_ellipsoid + p1.generated_cylinder + p1.generated_hyperboloid +
-                                  p1.generated_constriction);
+                                  p1.generated_constriction + p1.generated_planar + p1.generated_profile);
+  EXPECT_GT(p1.generated_profile, 0);  // the snowman's neck, found from its width profile
   EXPECT_EQ(static_cast<int>(p1.stage_names.size()), p1.num_stages);
   const quadgrasp::grasp_candidate& best = p1.candidates[0];
   EXPECT_EQ(best.rank, 1);
-  EXPECT_EQ(best.surface_type, quadgrasp::grasp_candidate::CONSTRICTION);
+  EXPECT_TRUE(best.surface_type == quadgrasp::grasp_candidate::CONSTRICTION ||
+              best.surface_type == quadgrasp::grasp_candidate::PROFILE)
+      << static_cast<int>(best.surface_type);
+  {
+    // The paper's patterns only: 16 at the CCP, the best a constriction there.
+    quadgrasp::plan_request pr = plan_request("snow", "p0");
+    pr.settings.candidates = quadgrasp::planner_settings::CANDIDATES_PAPER;
+    const quadgrasp::grasp_plan p0 = svc.plan(pr);
+    ASSERT_EQ(p0.status, S::OK) << p0.message;
+    EXPECT_EQ(p0.generated_constriction, 16);
+    EXPECT_EQ(p0.generated_planar + p0.generated_profile, 0);
+    EXPECT_EQ(p0.num_generated, p0.generated_ellipsoid + p0.generated_cylinder + p0.generated_hyperboloid +
+                                    p0.generated_constriction);
+    EXPECT_EQ(p0.candidates[0].surface_type, quadgrasp::grasp_candidate::CONSTRICTION);
+    pr.settings.candidates = 2;
+    pr.request_id = "p0-bad";
+    const quadgrasp::grasp_plan bad = svc.plan(pr);
+    EXPECT_EQ(bad.status, S::ERROR_BAD_REQUEST);
+    EXPECT_NE(bad.message.find("candidates must be 0 (search) or 1 (paper), got 2"), std::string::npos) << bad.message;
+  }
   EXPECT_EQ(best.status, quadgrasp::grasp_candidate::VALID);
   EXPECT_EQ(best.num_contacts, 2);
   EXPECT_TRUE(best.reachable);
@@ -396,7 +415,8 @@ TEST(Service, Snapshots) {
   sn = svc.snapshot(q);
   ASSERT_EQ(sn.status, S::OK) << sn.message;
   EXPECT_EQ(sn.view, "grasp");
-  EXPECT_NE(sn.caption.find("constriction"), std::string::npos) << sn.caption;
+  EXPECT_TRUE(sn.caption.find("constriction") != std::string::npos || sn.caption.find("profile") != std::string::npos)
+      << sn.caption;
   im = decode_png(sn.data);
   EXPECT_GT(count_color(im, 220, 40, 40, 60), 30) << "no red pad pixels";
   EXPECT_GT(count_color(im, 40, 70, 220, 60), 30) << "no blue pad pixels";

@@ -1,0 +1,172 @@
+#include "surfaces/profile.hpp"
+
+#include <algorithm>
+#include <cmath>
+#include <limits>
+#include <stdexcept>
+
+namespace quadgrasp {
+
+namespace {
+
+constexpr double kNaN = std::numeric_limits<double>::quiet_NaN();
+
+Eigen::Vector3d perpendicular(const Eigen::Vector3d& a) {
+  const Eigen::Vector3d t = std::abs(a.x()) < 0.9 ? Eigen::Vector3d::UnitX() : Eigen::Vector3d::UnitY();
+  return (t - t.dot(a) * a).normalized();
+}
+
+struct Slices {
+  WidthProfile prof;
+  int n = 0;
+  // Per direction and slice: the smallest and largest projection and their points.
+  std::vector<std::vector<double>> lo, hi;
+  std::vector<std::vector<Eigen::Vector3d>> plo, phi;
+};
+
+Slices slice(const Mesh& mesh, const Eigen::Vector3d& axis_in, const ProfileOptions& o) {
+  if (!(o.step > 0) || o.directions < 1 || o.directions > 64 || !(o.flat >= 0) || !(o.window > 0) ||
+      !(o.min_growth >= 0) || !(o.min_ratio >= 1) || !(o.max_width > 0) || !(o.end_margin >= 0) || o.max_slices < 8)
+    throw std::invalid_argument("profile options: step, window and max_width must be positive, directions 1..64, "
+                                "min_ratio >= 1, max_slices >= 8");
+  if (!axis_in.allFinite() || !(axis_in.norm() > 0)) throw std::invalid_argument("profile: the axis is zero or not finite");
+  Slices s;
+  const Eigen::Vector3d a = axis_in.normalized();
+  s.prof.axis = a;
+  s.prof.ref = perpendicular(a);
+  double hmin = INFINITY, hmax = -INFINITY;
+  for (const auto& v : mesh.vertices) {
+    hmin = std::min(hmin, a.dot(v));
+    hmax = std::max(hmax, a.dot(v));
+  }
+  if (!(hmax > hmin)) return s;
+  const double step = std::max(o.step, (hmax - hmin) / o.max_slices);
+  s.prof.step = step;
+  s.prof.h0 = hmin + 0.5 * step;
+  s.n = static_cast<int>(std::floor((hmax - hmin) / step));
+  const int nd = o.directions;
+  std::vector<Eigen::Vector3d> dirs(nd);
+  for (int d = 0; d < nd; ++d) dirs[d] = s.prof.direction(d);
+  s.lo.assign(nd, std::vector<double>(s.n, INFINITY));
+  s.hi.assign(nd, std::vector<double>(s.n, -INFINITY));
+  s.plo.assign(nd, std::vector<Eigen::Vector3d>(s.n, Eigen::Vector3d::Zero()));
+  s.phi = s.plo;
+  for (const auto& t : mesh.triangles) {
+    const Eigen::Vector3d* p[3] = {&mesh.vertices[t[0]], &mesh.vertices[t[1]], &mesh.vertices[t[2]]};
+    double h[3] = {a.dot(*p[0]), a.dot(*p[1]), a.dot(*p[2])};
+    // Sort the corners by height.
+    for (int i = 0; i < 2; ++i)
+      for (int j = 0; j < 2 - i; ++j)
+        if (h[j] > h[j + 1]) {
+          std::swap(h[j], h[j + 1]);
+          std::swap(p[j], p[j + 1]);
+        }
+    const int k0 = std::max(0, static_cast<int>(std::ceil((h[0] - s.prof.h0) / step)));
+    const int k1 = std::min(s.n - 1, static_cast<int>(std::floor((h[2] - s.prof.h0) / step)));
+    for (int k = k0; k <= k1; ++k) {
+      const double z = s.prof.h0 + k * step;
+      // The long edge 0-2 and the short edge 0-1 or 1-2.
+      Eigen::Vector3d q[2];
+      const auto on = [&](int i, int j) {
+        const double den = h[j] - h[i];
+        const double f = den > 0 ? (z - h[i]) / den : 0.0;
+        return Eigen::Vector3d(*p[i] + f * (*p[j] - *p[i]));
+      };
+      q[0] = on(0, 2);
+      q[1] = z <= h[1] ? on(0, 1) : on(1, 2);
+      for (int d = 0; d < nd; ++d)
+        for (const Eigen::Vector3d& x : q) {
+          const double v = dirs[d].dot(x);
+          if (v < s.lo[d][k]) {
+            s.lo[d][k] = v;
+            s.plo[d][k] = x;
+          }
+          if (v > s.hi[d][k]) {
+            s.hi[d][k] = v;
+            s.phi[d][k] = x;
+          }
+        }
+    }
+  }
+  s.prof.widths.assign(nd, std::vector<double>(s.n, kNaN));
+  for (int d = 0; d < nd; ++d)
+    for (int k = 0; k < s.n; ++k)
+      if (s.hi[d][k] >= s.lo[d][k]) s.prof.widths[d][k] = s.hi[d][k] - s.lo[d][k];
+  return s;
+}
+
+}  // namespace
+
+Eigen::Vector3d WidthProfile::direction(int d) const {
+  const int nd = static_cast<int>(widths.size());
+  const double th = nd > 0 ? M_PI * d / nd : 0.0;
+  return std::cos(th) * ref + std::sin(th) * axis.cross(ref);
+}
+
+WidthProfile width_profile(const Mesh& mesh, const Eigen::Vector3d& axis, const ProfileOptions& options) {
+  return slice(mesh, axis, options).prof;
+}
+
+std::vector<ProfileConstriction> find_profile_constrictions(const Mesh& mesh, const Eigen::Vector3d& axis,
+                                                            const ProfileOptions& o) {
+  const Slices s = slice(mesh, axis, o);
+  std::vector<ProfileConstriction> out;
+  if (s.n == 0) return out;
+  const double step = s.prof.step;
+  const int flat = static_cast<int>(std::round(o.flat / step)), win = std::max(1, static_cast<int>(std::round(o.window / step)));
+  const int margin = static_cast<int>(std::ceil(o.end_margin / step));
+  // Per slice, the direction of the smallest width that is a constriction there.
+  struct Hit {
+    int k, d;
+    double w, below, above;
+  };
+  std::vector<Hit> hits;
+  const int nd = o.directions;
+  for (int k = margin; k < s.n - margin; ++k) {
+    int best = -1;
+    Hit h{};
+    for (int d = 0; d < nd; ++d) {
+      const std::vector<double>& w = s.prof.widths[d];
+      if (!(w[k] <= o.max_width)) continue;
+      bool minimum = true;
+      for (int j = std::max(0, k - flat); j <= std::min(s.n - 1, k + flat) && minimum; ++j) minimum = !(w[j] < w[k]);
+      if (!minimum) continue;
+      double below = -INFINITY, above = -INFINITY;
+      for (int j = std::max(0, k - win); j < k; ++j)
+        if (w[j] == w[j]) below = std::max(below, w[j]);
+      for (int j = k + 1; j <= std::min(s.n - 1, k + win); ++j)
+        if (w[j] == w[j]) above = std::max(above, w[j]);
+      const double need = std::max(w[k] + o.min_growth, w[k] * o.min_ratio);
+      if (!(below >= need && above >= need)) continue;
+      if (best < 0 || w[k] < h.w) {
+        best = d;
+        h = Hit{k, d, w[k], below, above};
+      }
+    }
+    if (best >= 0) hits.push_back(h);
+  }
+  // Runs of neighbouring slices are one neck: its middle slice, in the direction found there.
+  for (std::size_t i = 0; i < hits.size();) {
+    std::size_t j = i;
+    while (j + 1 < hits.size() && hits[j + 1].k - hits[j].k <= std::max(1, flat)) ++j;
+    const Hit& m = hits[(i + j) / 2];
+    // Closed along the narrowest direction, and across it (another way for the arm to come).
+    for (int d : {m.d, (m.d + nd / 2) % nd}) {
+      if (d != m.d && (nd < 2 || !(s.prof.widths[d][m.k] <= o.max_width))) continue;
+      ProfileConstriction c;
+      c.axis = s.prof.axis;
+      c.height = s.prof.h0 + m.k * step;
+      c.closing = s.prof.direction(d);
+      c.point0 = s.plo[d][m.k];
+      c.point1 = s.phi[d][m.k];
+      c.width = s.prof.widths[d][m.k];
+      c.below = m.below;
+      c.above = m.above;
+      out.push_back(c);
+    }
+    i = j + 1;
+  }
+  return out;
+}
+
+}  // namespace quadgrasp

@@ -8,6 +8,7 @@
 #include <Eigen/Geometry>
 
 #include <algorithm>
+#include <cctype>
 #include <cerrno>
 #include <cmath>
 #include <cstdint>
@@ -18,6 +19,7 @@
 #include <limits>
 #include <numeric>
 #include <sstream>
+#include <tuple>
 
 namespace quadgrasp {
 
@@ -255,7 +257,86 @@ void put_f32(std::ostream& os, float f) {
   put_u32(os, x);
 }
 
+char up_char(UpAxis up) { return up == UpAxis::kX ? 'x' : up == UpAxis::kY ? 'y' : 'z'; }
+
+// The turn that takes the up axis to +z (a proper rotation; exact: it permutes and negates).
+Eigen::Vector3d turn_up(const Eigen::Vector3d& p, char up) {
+  if (up == 'y') return Eigen::Vector3d(p.x(), -p.z(), p.y());
+  if (up == 'x') return Eigen::Vector3d(-p.z(), p.y(), p.x());
+  return p;
+}
+
+// Round to the nearest float32 (the caller keeps the values within float32's range). Through a
+// volatile: GCC 12.2's loop vectorizer (-O2, -O3) drops a plain double -> float -> double round
+// trip in a loop, leaving the double unchanged (reproduced on this toolchain, Debian 12).
+double to_float32(double x) {
+  volatile float f = static_cast<float>(x);
+  return static_cast<double>(f);
+}
+Eigen::Vector3d to_float32(const Eigen::Vector3d& p) {
+  return Eigen::Vector3d(to_float32(p.x()), to_float32(p.y()), to_float32(p.z()));
+}
+
+std::string lower_extension(const std::string& path) {
+  std::string ext = std::filesystem::path(path).extension().string();
+  for (char& c : ext) c = static_cast<char>(std::tolower(static_cast<unsigned char>(c)));
+  return ext;
+}
+
+// The up axis a file declares, and where that comes from. glTF 2.0: "glTF uses a right-handed
+// coordinate system ... +Y is up" (specification, section 3.4 Coordinate System and Units).
+// COLLADA 1.4.1: <asset><up_axis> is X_UP, Y_UP or Z_UP, "the default is Y_UP" (specification,
+// chapter 5, <asset>). The element is read from the file itself (it sits in the <asset> at the
+// top) rather than from assimp, whose COLLADA importer would otherwise bake a turn to ITS Y-up
+// convention into the root node (AI_CONFIG_IMPORT_COLLADA_IGNORE_UP_DIRECTION is set, so it
+// does not). Every other format: z, "no up axis declared".
+std::pair<char, std::string> declared_up(const std::string& path) {
+  const std::string ext = lower_extension(path);
+  if (ext == ".gltf" || ext == ".glb") return {'y', "glTF: Y-up by specification"};
+  if (ext == ".dae") {
+    std::ifstream in(path, std::ios::binary);
+    std::string head(1 << 16, '\0');
+    in.read(head.data(), static_cast<std::streamsize>(head.size()));
+    head.resize(static_cast<std::size_t>(in.gcount()));
+    const std::size_t a = head.find("<up_axis>");
+    if (a == std::string::npos) return {'y', "COLLADA without <up_axis>: Y_UP by default"};
+    std::size_t b = a + 9;
+    while (b < head.size() && std::isspace(static_cast<unsigned char>(head[b]))) ++b;
+    const std::string v = head.substr(b, 4);
+    if (v == "X_UP") return {'x', "COLLADA <up_axis>X_UP"};
+    if (v == "Y_UP") return {'y', "COLLADA <up_axis>Y_UP"};
+    if (v == "Z_UP") return {'z', "COLLADA <up_axis>Z_UP"};
+    fail(path, "COLLADA <up_axis> must be X_UP, Y_UP or Z_UP, got \"" + head.substr(b, 12) + "\"");
+  }
+  return {'z', "no up axis declared (" + (ext.empty() ? std::string("no extension") : ext.substr(1)) +
+                   "): z"};
+}
+
 }  // namespace
+
+const char* to_string(UpAxis up) {
+  switch (up) {
+    case UpAxis::kX: return "x";
+    case UpAxis::kY: return "y";
+    case UpAxis::kFile: return "file";
+    default: return "z";
+  }
+}
+
+UpAxis parse_up_axis(const std::string& text) {
+  std::string t = text;
+  for (char& c : t) c = static_cast<char>(std::tolower(static_cast<unsigned char>(c)));
+  if (t == "file") return UpAxis::kFile;
+  if (t == "x" || t == "x_up") return UpAxis::kX;
+  if (t == "y" || t == "y_up") return UpAxis::kY;
+  if (t == "z" || t == "z_up") return UpAxis::kZ;
+  throw std::invalid_argument("up axis must be file, x, y or z, got '" + text.substr(0, 40) + "'");
+}
+
+std::pair<UpAxis, std::string> declared_up_axis(const std::string& path) {
+  const auto [axis, why] = declared_up(path);
+  return {axis == 'x' ? UpAxis::kX : axis == 'y' ? UpAxis::kY : UpAxis::kZ, why};
+}
 
 double Mesh::total_area() const {
   return std::accumulate(face_areas.begin(), face_areas.end(), 0.0);
@@ -276,35 +357,52 @@ Mesh build_mesh(std::vector<Eigen::Vector3d> vertices, std::vector<Eigen::Vector
                      " vertices, more than the largest index " +
                      std::to_string(std::numeric_limits<int>::max()));
   }
+  const char up = up_char(options.up);
   for (std::size_t i = 0; i < vertices.size(); ++i) {
     if (!vertices[i].allFinite()) {
       fail(source, "vertex " + std::to_string(i) + " has a non-finite coordinate " +
                        fmt(vertices[i]) + "; every coordinate must be a finite number");
     }
     vertices[i] *= options.scale;
-    if (!vertices[i].allFinite()) {
+    if (!vertices[i].allFinite() ||
+        vertices[i].cwiseAbs().maxCoeff() > double(std::numeric_limits<float>::max())) {
       fail(source, "vertex " + std::to_string(i) + " overflows when scaled by " +
-                       fmt(options.scale) + "; coordinates must stay finite");
+                       fmt(options.scale) + "; coordinates must stay finite (within float32's " +
+                       "range, 3.4e38)");
     }
+    vertices[i] = turn_up(vertices[i], up);
+    if (options.round_to_float32) vertices[i] = to_float32(vertices[i]);
+  }
+  report.up_axis = up;
+  // Canonical vertex order: the referenced vertices in order of first use by the triangles
+  // (unreferenced ones are dropped here), so that the same triangles with the same coordinates
+  // give the same mesh whatever order the vertices came in (a PLY's own order, assimp's joined
+  // order, an STL's triangle soup).
+  {
+    const std::size_t nv_in = vertices.size();
+    std::vector<int> first(nv_in, -1);
+    std::vector<Eigen::Vector3d> ordered;
+    for (std::size_t t = 0; t < triangles.size(); ++t) {
+      for (int k = 0; k < 3; ++k) {
+        const int idx = triangles[t][k];
+        if (idx < 0 || static_cast<std::size_t>(idx) >= nv_in) {
+          fail(source, "triangle " + std::to_string(t) + " has vertex index " +
+                           std::to_string(idx) + " out of range; " +
+                           (nv_in == 0 ? std::string("the mesh has no vertices")
+                                       : "valid indices are 0.." + std::to_string(nv_in - 1)));
+        }
+        if (first[idx] < 0) {
+          first[idx] = static_cast<int>(ordered.size());
+          ordered.push_back(vertices[idx]);
+        }
+        triangles[t][k] = first[idx];
+      }
+    }
+    vertices = std::move(ordered);
   }
   const std::size_t nv = vertices.size();
-  std::vector<char> used(nv, 0);
-  std::size_t num_used = 0;
-  for (std::size_t t = 0; t < triangles.size(); ++t) {
-    for (int k = 0; k < 3; ++k) {
-      const int idx = triangles[t][k];
-      if (idx < 0 || static_cast<std::size_t>(idx) >= nv) {
-        fail(source, "triangle " + std::to_string(t) + " has vertex index " +
-                         std::to_string(idx) + " out of range; " +
-                         (nv == 0 ? std::string("the mesh has no vertices")
-                                  : "valid indices are 0.." + std::to_string(nv - 1)));
-      }
-      if (!used[idx]) {
-        used[idx] = 1;
-        ++num_used;
-      }
-    }
-  }
+  const std::vector<char> used(nv, 1);
+  const std::size_t num_used = nv;
 
   // Bounding box of the referenced vertices sets the tolerances.
   Eigen::Vector3d lo = Eigen::Vector3d::Constant(std::numeric_limits<double>::infinity());
@@ -403,6 +501,17 @@ Mesh build_mesh(std::vector<Eigen::Vector3d> vertices, std::vector<Eigen::Vector
   vertices.shrink_to_fit();
   report.unreferenced_dropped =
       report.input_vertices - report.welded_vertices - mesh.vertices.size();
+  if (options.stand) {
+    // After welding, so that a mesh that stands already (its lowest kept vertex at z = 0) is
+    // left exactly as it is; rounded to float32 again (a difference of two floats may not be one).
+    double zmin = std::numeric_limits<double>::infinity();
+    for (const Eigen::Vector3d& p : mesh.vertices) zmin = std::min(zmin, p.z());
+    if (zmin != 0.0) {
+      for (Eigen::Vector3d& p : mesh.vertices)
+        p.z() = options.round_to_float32 ? to_float32(p.z() - zmin) : p.z() - zmin;
+      report.stand_shift = -zmin;
+    }
+  }
   mesh.triangles.resize(tris.size());
   for (std::size_t f = 0; f < tris.size(); ++f) {
     mesh.triangles[f] = Eigen::Vector3i(new_index[tris[f][0]], new_index[tris[f][1]],
@@ -600,7 +709,8 @@ Mesh load_mesh(const std::string& path, const MeshLoadOptions& options) {
   // SortByPType puts points and lines in meshes of their own, which are skipped below. (Letting
   // assimp remove them, AI_CONFIG_PP_SBP_REMOVE, turns a point cloud into the failure "No meshes
   // remaining" instead of "contains no triangles".) Keep the file's own axes: a COLLADA up_axis
-  // is not applied. assimp logs to its NullLogger unless the application created a logger.
+  // is applied by build_mesh when options.up asks (declared_up), never by assimp. assimp logs
+  // to its NullLogger unless the application created a logger.
   importer.SetPropertyBool(AI_CONFIG_IMPORT_COLLADA_IGNORE_UP_DIRECTION, true);
   const aiScene* scene = importer.ReadFile(
       path, aiProcess_Triangulate | aiProcess_JoinIdenticalVertices | aiProcess_SortByPType);
@@ -688,7 +798,13 @@ Mesh load_mesh(const std::string& path, const MeshLoadOptions& options) {
     }
   }
   importer.FreeScene();
-  return build_mesh(std::move(vertices), std::move(triangles), path, options);  // applies scale
+  MeshLoadOptions o = options;
+  o.round_to_float32 = true;  // every file: the same coordinates as any other route gives
+  std::string up_source = "given";
+  if (options.up == UpAxis::kFile) std::tie(o.up, up_source) = declared_up_axis(path);
+  Mesh mesh = build_mesh(std::move(vertices), std::move(triangles), path, o);  // scale, turn
+  mesh.report.up_source = up_source;
+  return mesh;
 }
 
 void write_ply_face_colors(const std::string& path, const Mesh& mesh,

@@ -16,11 +16,33 @@
 // brings it into range, else 100 if that does, else 1000, with a warning "size suggests a mesh
 // already in metres scaled down ...; suggested scale F". The suggestion is never applied.
 //
-// Welding is greedy and deterministic: vertices are visited in index order and one joins the
+// Vertices are first put in a canonical order, that of their first use by the triangles
+// (unreferenced ones dropped), so the input's own vertex order does not matter (a PLY's order,
+// assimp's, an STL's triangle soup give the same mesh for the same triangles).
+// Welding is greedy and deterministic: vertices are visited in that order and one joins the
 // lowest-indexed earlier representative within weld_tolerance * diagonal (distance <= the
 // tolerance), else it becomes a representative itself; chains are not merged transitively.
-// load_mesh keeps the file's own axes (a COLLADA up_axis is not applied; its <unit> is, as
-// assimp does) and merges every node's mesh instances with their accumulated transforms.
+// load_mesh merges every node's mesh instances with their accumulated transforms and applies a
+// COLLADA <unit> (as assimp does). It keeps the file's own axes unless options.up says
+// otherwise: UpAxis::kFile turns the mesh as the file declares (glTF/GLB: +Y is up by the glTF
+// 2.0 specification; COLLADA: its <up_axis>, Y_UP when absent as in the COLLADA 1.4.1
+// specification; every other format: z), MeshReport::up_axis says which axis was turned up.
+//
+// The order of build_mesh (the same for a file and for arrays, so that every path gives the
+// same vertices): scale, turn the up axis to z, ROUND EVERY COORDINATE TO float32 (files and
+// inline meshes: MeshLoadOptions::round_to_float32), order the
+// vertices by their first use in the triangles, weld, drop degenerate/duplicate triangles,
+// then (options.stand) move the mesh along z so that its lowest vertex is at z = 0 (rounded to
+// float32 again). This makes the mesh independent of how it arrived: a file (assimp reads
+// coordinates as float32, in that same order), the same coordinates sent inline over the bus
+// (mesh_data carries doubles), a binary STL (float32) and an OBJ of the float32 coordinates in
+// plain decimals with 9 significant digits all give bit-identical vertices, so the clustering
+// and the plan are the same (docs/method.md, "The same mesh, however it arrives"). It costs at
+// most 6e-8 of a coordinate (0.006 um on a 10 cm object), far below the weld tolerance. A mesh
+// that came out of build_mesh, sent again (float32 already, standing already), comes out
+// unchanged (the turn only permutes and negates coordinates, which is exact). A copy made with
+// a scale other than 1 is only the same if it is scaled after the rounding: send the
+// coordinates in their units and let the receiver scale.
 #pragma once
 
 #include <Eigen/Core>
@@ -46,6 +68,20 @@ class MeshTooLargeError : public MeshError {
   using MeshError::MeshError;
 };
 
+/// Which axis of the mesh points up (away from the table). A turn is a rotation about the origin
+/// that takes that axis to +z: x up (x, y, z) -> (-z, y, x); y up (x, y, z) -> (x, -z, y).
+enum class UpAxis {
+  kZ = 0,     // z is up: the coordinates are kept (the default of the library)
+  kX = 1,
+  kY = 2,
+  kFile = 3,  // load_mesh: as the file declares (see the header note); build_mesh: z
+};
+/// "z", "x", "y", "file".
+const char* to_string(UpAxis up);
+/// "file", "x", "y" or "z" (also "X_UP" ... as COLLADA spells them); anything else throws
+/// std::invalid_argument "up axis must be file, x, y or z, got '...'".
+UpAxis parse_up_axis(const std::string& text);
+
 struct MeshLoadOptions {
   /// Uniform scale applied to the coordinates after import and node transforms, by
   /// build_mesh (e.g. 0.01 for centimetres). Must be positive and finite, else MeshError.
@@ -58,6 +94,18 @@ struct MeshLoadOptions {
   /// A triangle whose area is below degenerate_area * diagonal^2 (or that repeats a vertex
   /// after welding) is dropped and counted.
   double degenerate_area = 1e-14;
+  /// The mesh's up axis, turned to +z after the scale (see UpAxis). The library keeps the axes
+  /// by default; the command-line tools default to "file".
+  UpAxis up = UpAxis::kZ;
+  /// Round every coordinate to float32 after the scale and the turn (and again after standing),
+  /// see the header note. load_mesh always does (a no-op for what assimp reads, which is float32
+  /// already, but not for node transforms), and so does the planner service for an inline mesh;
+  /// build_mesh on its own keeps the doubles it is given unless asked (analytic shapes checked
+  /// against closed forms, which float32 would move by 1e-9 m).
+  bool round_to_float32 = false;
+  /// Stand the mesh on z = 0: after welding, shift it along z so that its lowest vertex is at
+  /// z = 0 (the table top at the object's placement). MeshReport::stand_shift says by how much.
+  bool stand = false;
 };
 
 /// What validation found. Everything here is a fact about the input, not an error.
@@ -75,6 +123,10 @@ struct MeshReport {
   Eigen::Vector3d bbox_min = Eigen::Vector3d::Zero();
   Eigen::Vector3d bbox_max = Eigen::Vector3d::Zero();
   double suggested_scale = 1.0;          // != 1 when the size suggests mm or cm given as metres
+  char up_axis = 'z';                    // the mesh's axis that was turned to +z: 'x', 'y', 'z'
+  std::string up_source = "given";       // why: "given", or what the file declared ("glTF: Y-up
+                                         // by specification", "COLLADA <up_axis>Z_UP", ...)
+  double stand_shift = 0.0;              // m added to every z by options.stand (0 if not stood)
   std::vector<std::string> warnings;     // one readable sentence each
   bool closed() const { return boundary_edges == 0 && nonmanifold_edges == 0; }
 };
@@ -112,9 +164,15 @@ struct Mesh {
 /// mesh, empty, has non-finite coordinates, or has more than options.max_triangles triangles.
 Mesh load_mesh(const std::string& path, const MeshLoadOptions& options = {});
 
+/// The up axis a file declares (kX, kY or kZ; see the header note) and where that comes from
+/// ("glTF: Y-up by specification", "COLLADA <up_axis>Z_UP", "no up axis declared (obj): z").
+/// Throws MeshError for a COLLADA <up_axis> that is not X_UP, Y_UP or Z_UP.
+std::pair<UpAxis, std::string> declared_up_axis(const std::string& path);
+
 /// Validate and build a mesh from raw arrays (e.g. a mesh that came inline in a message):
-/// check, multiply by options.scale, weld, drop degenerate and duplicate triangles, remove
-/// unreferenced vertices, derive normals/adjacency/shells, report. `source` names it in
+/// check, multiply by options.scale, turn options.up to z (kFile counts as z here), round to
+/// float32 (options.round_to_float32), order the vertices by first use, weld, drop degenerate and duplicate triangles, remove unreferenced vertices, stand
+/// it on z = 0 when options.stand, derive normals/adjacency/shells, report. `source` names it in
 /// messages. Throws MeshError like load_mesh, and also for triangle indices out of range and
 /// when no non-degenerate triangle is left.
 Mesh build_mesh(std::vector<Eigen::Vector3d> vertices, std::vector<Eigen::Vector3i> triangles,

@@ -126,6 +126,13 @@ double signed_volume(const Mesh& m) {
   return vol;
 }
 
+// A coordinate as build_mesh keeps it: rounded to float32 (through a volatile: GCC 12's loop
+// vectorizer drops a plain double -> float -> double round trip).
+double f32(double x) {
+  volatile float g = static_cast<float>(x);
+  return g;
+}
+
 // ---------------------------------------------------------------------------------------------
 // Writers for every format, from code.
 
@@ -422,15 +429,166 @@ TEST(LoadMesh, NodeTransformsAreApplied) {
   }
 }
 
-TEST(LoadMesh, ColladaUpAxisIsNotApplied) {
-  // The file's own coordinates are kept: a Z_UP file is not rotated to Y up.
+TEST(LoadMesh, ColladaUpAxisIsNotAppliedByDefault) {
+  // The library's default keeps the file's own coordinates: a Z_UP file is not rotated to Y up
+  // (as assimp would without AI_CONFIG_IMPORT_COLLADA_IGNORE_UP_DIRECTION) nor anything else.
   const RawMesh b = box(Vector3d(0, 0, 0), Vector3d(0.1, 0.2, 0.3));
   TempDir dir;
-  const std::string path = dir.file("zup.dae");
-  write_file(path, dae(b, {Vector3d::Zero()}, "Z_UP"));
-  const Mesh m = load_mesh(path);
-  EXPECT_TRUE(m.report.bbox_max.isApprox(Vector3d(0.1, 0.2, 0.3), 1e-6)) << m.report.bbox_max;
-  EXPECT_TRUE(m.report.bbox_min.isZero(1e-12)) << m.report.bbox_min;
+  for (const std::string axis : {"Z_UP", "Y_UP", "X_UP"}) {
+    const std::string path = dir.file("box_" + axis + ".dae");
+    write_file(path, dae(b, {Vector3d::Zero()}, axis));
+    const Mesh m = load_mesh(path);
+    EXPECT_TRUE(m.report.bbox_max.isApprox(Vector3d(0.1, 0.2, 0.3), 1e-6)) << axis << m.report.bbox_max;
+    EXPECT_TRUE(m.report.bbox_min.isZero(1e-12)) << axis << m.report.bbox_min;
+    EXPECT_EQ(m.report.up_axis, 'z') << axis;
+    EXPECT_EQ(m.report.up_source, "given") << axis;
+  }
+}
+
+// A tall box (20 x 30 x 250 mm along the up axis `up`, 40 x 60 mm across) written as the file.
+RawMesh tall_box(char up) {
+  Vector3d hi(0.04, 0.06, 0.05);
+  if (up == 'x') hi = Vector3d(0.25, 0.04, 0.06);
+  if (up == 'y') hi = Vector3d(0.04, 0.25, 0.06);
+  if (up == 'z') hi = Vector3d(0.04, 0.06, 0.25);
+  return box(Vector3d::Zero(), hi);
+}
+
+Vector3d extent(const Mesh& m) { return m.report.bbox_max - m.report.bbox_min; }
+
+TEST(LoadMesh, ColladaUpAxisIsHonouredWhenAsked) {
+  // UpAxis::kFile: the file's <up_axis> is turned to z (COLLADA 1.4.1: X_UP, Y_UP, Z_UP; Y_UP
+  // when the element is absent). A proper rotation: the volume stays positive.
+  TempDir dir;
+  struct Case { std::string axis; char up; std::string source; };
+  for (const Case& c : {Case{"X_UP", 'x', "COLLADA <up_axis>X_UP"}, Case{"Y_UP", 'y', "COLLADA <up_axis>Y_UP"},
+                        Case{"Z_UP", 'z', "COLLADA <up_axis>Z_UP"}, Case{"", 'y', "COLLADA without <up_axis>"}}) {
+    const std::string path = dir.file("tall_" + (c.axis.empty() ? std::string("none") : c.axis) + ".dae");
+    std::string text = dae(tall_box(c.up), {Vector3d::Zero()}, c.axis.empty() ? "Y_UP" : c.axis);
+    if (c.axis.empty()) {
+      const std::string tag = "<up_axis>Y_UP</up_axis>";
+      text.erase(text.find(tag), tag.size());
+    }
+    write_file(path, text);
+    MeshLoadOptions o;
+    o.up = UpAxis::kFile;
+    const Mesh m = load_mesh(path, o);
+    EXPECT_NEAR(extent(m).z(), 0.25, 1e-6) << path << "\n" << extent(m);
+    EXPECT_LT(extent(m).x(), 0.1) << path;
+    EXPECT_LT(extent(m).y(), 0.1) << path;
+    EXPECT_EQ(m.report.up_axis, c.up) << path;
+    EXPECT_NE(m.report.up_source.find(c.source), std::string::npos) << m.report.up_source;
+    EXPECT_GT(signed_volume(m), 0.0) << path;
+    EXPECT_TRUE(m.report.closed());
+  }
+}
+
+TEST(LoadMesh, GltfIsYUpByTheSpecification) {
+  const RawMesh b = tall_box('y');
+  TempDir dir;
+  const std::string path = dir.file("tall.gltf");
+  write_file(path, gltf(b));
+  EXPECT_NEAR(extent(load_mesh(path)).y(), 0.25, 1e-6);  // the default keeps the axes
+  MeshLoadOptions o;
+  o.up = UpAxis::kFile;
+  const Mesh m = load_mesh(path, o);
+  EXPECT_NEAR(extent(m).z(), 0.25, 1e-6) << extent(m);
+  EXPECT_EQ(m.report.up_axis, 'y');
+  EXPECT_NE(m.report.up_source.find("glTF: Y-up"), std::string::npos) << m.report.up_source;
+  EXPECT_GT(signed_volume(m), 0.0);
+  // y up: (x, y, z) -> (x, -z, y); the box [0, 0.04] x [0, 0.25] x [0, 0.06] -> y in [-0.06, 0].
+  EXPECT_TRUE(m.report.bbox_min.isApprox(Vector3d(0, -0.06, 0), 1e-6)) << m.report.bbox_min;
+}
+
+TEST(LoadMesh, UpAxisOfOtherFormatsIsZAndAGivenAxisIsTurned) {
+  TempDir dir;
+  const std::string path = dir.file("tall_x.obj");
+  write_file(path, obj(tall_box('x')));
+  MeshLoadOptions o;
+  o.up = UpAxis::kFile;
+  const Mesh kept = load_mesh(path, o);
+  EXPECT_EQ(kept.report.up_axis, 'z');
+  EXPECT_NE(kept.report.up_source.find("no up axis declared (obj)"), std::string::npos) << kept.report.up_source;
+  EXPECT_NEAR(extent(kept).x(), 0.25, 1e-6);
+  o.up = UpAxis::kX;
+  const Mesh turned = load_mesh(path, o);
+  EXPECT_NEAR(extent(turned).z(), 0.25, 1e-6) << extent(turned);
+  EXPECT_EQ(turned.report.up_axis, 'x');
+  EXPECT_EQ(turned.report.up_source, "given");
+  EXPECT_GT(signed_volume(turned), 0.0);
+}
+
+TEST(LoadMeshErrors, ColladaUpAxisThatIsNoAxis) {
+  TempDir dir;
+  const std::string path = dir.file("w.dae");
+  write_file(path, dae(tall_box('z'), {Vector3d::Zero()}, "W_UP"));
+  MeshLoadOptions o;
+  o.up = UpAxis::kFile;
+  try {
+    load_mesh(path, o);
+    FAIL() << "no error";
+  } catch (const MeshError& e) {
+    EXPECT_NE(std::string(e.what()).find("COLLADA <up_axis> must be X_UP, Y_UP or Z_UP, got \"W_UP"),
+              std::string::npos) << e.what();
+    EXPECT_NE(std::string(e.what()).find("w.dae"), std::string::npos) << e.what();
+  }
+}
+
+TEST(UpAxis, ParseAndName) {
+  EXPECT_EQ(parse_up_axis("file"), UpAxis::kFile);
+  EXPECT_EQ(parse_up_axis("Y"), UpAxis::kY);
+  EXPECT_EQ(parse_up_axis("Z_UP"), UpAxis::kZ);
+  EXPECT_EQ(parse_up_axis("x"), UpAxis::kX);
+  EXPECT_STREQ(to_string(UpAxis::kY), "y");
+  EXPECT_STREQ(to_string(UpAxis::kFile), "file");
+  try {
+    parse_up_axis("up");
+    FAIL() << "no error";
+  } catch (const std::invalid_argument& e) {
+    EXPECT_STREQ(e.what(), "up axis must be file, x, y or z, got 'up'");
+  }
+}
+
+TEST(BuildMesh, CoordinatesAreRoundedToFloat32SoEveryCopyIsTheSame) {
+  // round_to_float32: doubles that are not float32 values come out as their nearest float32;
+  // the same mesh sent as float32 (an inline mesh, a binary STL) gives bit-identical vertices
+  // and triangles.
+  RawMesh s = icosphere(0.0731234567891, 2);
+  for (Vector3d& p : s.v) p += Vector3d(0.1234567891234, -0.0456789123456, 0.0314159265358);
+  RawMesh f = s;
+  for (Vector3d& p : f.v) p = Vector3d(f32(p.x()), f32(p.y()), f32(p.z()));
+  ASSERT_NE(s.v[5], f.v[5]);  // the input really differs below float32 resolution
+  MeshLoadOptions o;
+  o.round_to_float32 = true;  // as load_mesh and the planner service's inline meshes do
+  const Mesh a = build_mesh(s.v, s.t, "double", o);
+  const Mesh b = build_mesh(f.v, f.t, "float32 copy", o);
+  // Without the option, arrays keep their doubles (analytic shapes, closed-form checks).
+  const Mesh exact = build_mesh(s.v, s.t, "double");
+  EXPECT_NE(exact.vertices, a.vertices);
+  ASSERT_EQ(a.vertices.size(), b.vertices.size());
+  for (std::size_t i = 0; i < a.vertices.size(); ++i) {
+    ASSERT_EQ(a.vertices[i], b.vertices[i]) << i;  // bit-identical
+    for (int k = 0; k < 3; ++k) ASSERT_EQ(f32(a.vertices[i][k]), a.vertices[i][k]);
+  }
+  EXPECT_EQ(a.triangles, b.triangles);
+  EXPECT_EQ(a.face_pairs, b.face_pairs);
+}
+
+TEST(BuildMesh, StandPutsTheLowestVertexAtZeroAndKeepsAStandingMesh) {
+  RawMesh s = icosphere(0.05, 1);
+  for (Vector3d& p : s.v) p += Vector3d(0.01, 0.02, 0.0123456789);
+  MeshLoadOptions o;
+  o.stand = true;
+  o.round_to_float32 = true;
+  const Mesh a = build_mesh(s.v, s.t, "sphere", o);
+  EXPECT_EQ(a.report.bbox_min.z(), 0.0);
+  EXPECT_NEAR(a.report.bbox_max.z(), 0.1, 1e-6);
+  EXPECT_NEAR(a.report.stand_shift, 0.05 - 0.0123456789, 1e-7);
+  // Its own vertices again (as an inline copy of the standing mesh would be): unchanged.
+  const Mesh b = build_mesh(a.vertices, a.triangles, "standing copy", o);
+  EXPECT_EQ(b.report.stand_shift, 0.0);
+  EXPECT_EQ(a.vertices, b.vertices);
+  EXPECT_EQ(a.triangles, b.triangles);
 }
 
 TEST(LoadMesh, ColladaUnitAndNodeMatrixAreApplied) {

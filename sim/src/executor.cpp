@@ -68,6 +68,7 @@ void check_range(double v, double lo, double hi, const std::string& field, const
 struct CachedObject {
   std::string key;  // object_id, or "uri:" + uri
   std::shared_ptr<const Mesh> mesh;
+  double manifest_mass_kg = 0.0;  // a bundled object's manifest mass (uri of a listed file), else 0
 };
 
 }  // namespace
@@ -78,17 +79,17 @@ struct SimExecutor::Impl {
   std::unique_ptr<Renderer> renderer;
   int render_w = 0, render_h = 0;
 
-  std::shared_ptr<const Mesh> find(const std::string& key) {
+  const CachedObject* find(const std::string& key) {
     for (auto it = objects.begin(); it != objects.end(); ++it)
       if (it->key == key) {
         objects.splice(objects.begin(), objects, it);
-        return it->mesh;
+        return &*it;
       }
     return nullptr;
   }
-  void put(const std::string& key, std::shared_ptr<const Mesh> mesh) {
+  void put(const std::string& key, std::shared_ptr<const Mesh> mesh, double manifest_mass_kg) {
     objects.remove_if([&](const CachedObject& o) { return o.key == key; });
-    objects.push_front({key, std::move(mesh)});
+    objects.push_front({key, std::move(mesh), manifest_mass_kg});
     while (objects.size() > config.max_objects) objects.pop_back();
   }
   Renderer& renderer_for(int w, int h) {
@@ -103,10 +104,12 @@ struct SimExecutor::Impl {
     return *renderer;
   }
 
-  std::shared_ptr<const Mesh> object_of(const execute_request& r, std::string& how);
+  std::shared_ptr<const Mesh> object_of(const execute_request& r, std::string& how, double& manifest_mass_kg);
 };
 
-std::shared_ptr<const Mesh> SimExecutor::Impl::object_of(const execute_request& r, std::string& how) {
+std::shared_ptr<const Mesh> SimExecutor::Impl::object_of(const execute_request& r, std::string& how,
+                                                          double& manifest_mass_kg) {
+  manifest_mass_kg = 0.0;
   if (!r.object_id.empty() && !valid_object_id(r.object_id))
     throw RequestError(Status::ERROR_BAD_REQUEST,
                        "object_id \"" + r.object_id.substr(0, 80) + "\" must be 1..64 characters of [A-Za-z0-9_.-]");
@@ -115,13 +118,14 @@ std::shared_ptr<const Mesh> SimExecutor::Impl::object_of(const execute_request& 
     if (r.object_id.empty())
       throw RequestError(Status::ERROR_BAD_REQUEST,
                          "the request names no object: give a uri, an inline mesh, or the object_id of a mesh sent before");
-    auto m = find(r.object_id);
+    const CachedObject* m = find(r.object_id);
     if (!m)
       throw RequestError(Status::ERROR_NOT_FOUND, "unknown object_id \"" + r.object_id +
                                                       "\": this executor has no mesh under that id (send a uri or "
                                                       "an inline mesh with it once)");
     how = "mesh kept from an earlier request";
-    return m;
+    manifest_mass_kg = m->manifest_mass_kg;
+    return m->mesh;
   }
   // A uri's mesh is kept under the resolved file (with its size, time and the scale and units)
   // and the id; an inline mesh only under its id.
@@ -134,16 +138,19 @@ std::shared_ptr<const Mesh> SimExecutor::Impl::object_of(const execute_request& 
     if (!ec) {
       file_key = "file:" + path + "|" + std::to_string(size) + "|" +
                  std::to_string(time.time_since_epoch().count()) + "|" + num(r.scale, 17) + "|" +
-                 std::to_string(r.units);
-      if (auto m = find(file_key)) {
-        if (!r.object_id.empty()) put(r.object_id, m);
+                 std::to_string(r.units) + "|" + std::to_string(r.up_axis);
+      if (const CachedObject* m = find(file_key)) {
+        const auto mesh = m->mesh;
+        manifest_mass_kg = m->manifest_mass_kg;
+        if (!r.object_id.empty()) put(r.object_id, mesh, manifest_mass_kg);
         how = "mesh from " + r.uri + " (kept from an earlier request)";
-        return m;
+        return mesh;
       }
     }
   }
-  MessageMesh got = mesh_from_message(MeshSource{r.uri, &r.mesh, r.scale, r.units}, config.model_roots,
+  MessageMesh got = mesh_from_message(MeshSource{r.uri, &r.mesh, r.scale, r.units, r.up_axis}, config.model_roots,
                                       config.max_triangles);
+  manifest_mass_kg = got.bundled ? got.bundled->mass_kg : 0.0;
   if (!got.mesh.report.closed())
     throw RequestError(Status::ERROR_MESH,
                        "the object mesh is not closed (" + std::to_string(got.mesh.report.boundary_edges) +
@@ -152,8 +159,8 @@ std::shared_ptr<const Mesh> SimExecutor::Impl::object_of(const execute_request& 
                            "and inertia (close it, or send a watertight collision mesh)");
   auto mesh = std::make_shared<const Mesh>(std::move(got.mesh));
   how = r.uri.empty() ? "inline mesh" : "mesh from " + r.uri;
-  if (!r.object_id.empty()) put(r.object_id, mesh);
-  if (!file_key.empty()) put(file_key, mesh);
+  if (!r.object_id.empty()) put(r.object_id, mesh, manifest_mass_kg);
+  if (!file_key.empty()) put(file_key, mesh, manifest_mass_kg);
   return mesh;
 }
 
@@ -216,7 +223,8 @@ quadgrasp::trial_result SimExecutor::execute(const execute_request& r, const Exe
   try {
     // --- The request, field by field. ---
     std::string how;
-    const std::shared_ptr<const Mesh> mesh = impl_->object_of(r, how);
+    double manifest_mass_kg = 0.0;
+    const std::shared_ptr<const Mesh> mesh = impl_->object_of(r, how, manifest_mass_kg);
     check_range(r.mass_kg, 0, 100, "mass_kg", " (0 = density x volume)");
     check_range(r.density_kg_m3, 0, 1e5, "density_kg_m3", " (0 = 1000)");
     check_range(r.friction, 0, 5, "friction", " (0 = 0.5)");
@@ -265,7 +273,7 @@ quadgrasp::trial_result SimExecutor::execute(const execute_request& r, const Exe
     TrialRequest tr;
     tr.mesh = mesh.get();
     tr.X_WO = X_WO;
-    tr.mass_kg = r.mass_kg;
+    tr.mass_kg = r.mass_kg > 0 ? r.mass_kg : manifest_mass_kg;  // as the planner service does
     tr.density_kg_m3 = r.density_kg_m3 == 0 ? 1000.0 : r.density_kg_m3;
     tr.friction_mu = r.friction == 0 ? 0.5 : r.friction;
     tr.X_OG = X_OG;

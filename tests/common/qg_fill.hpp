@@ -71,6 +71,7 @@ inline void fill(quadgrasp::object_load& m, Filler& f) {
   fill(m.mesh, f);
   m.scale = f.d();
   m.units = quadgrasp::object_load::UNITS_MM;
+  m.up_axis = quadgrasp::object_load::UP_Y;
   m.mass_kg = f.d();
   m.density_kg_m3 = f.d();
   m.friction = f.d();
@@ -233,6 +234,7 @@ inline void fill(quadgrasp::execute_request& m, Filler& f) {
   fill(m.mesh, f);
   m.scale = f.d();
   m.units = quadgrasp::object_load::UNITS_INCH;
+  m.up_axis = quadgrasp::object_load::UP_X;
   m.mass_kg = f.d();
   m.density_kg_m3 = f.d();
   m.friction = f.d();

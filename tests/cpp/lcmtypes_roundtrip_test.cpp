@@ -31,7 +31,7 @@ void expect_eq(const mesh_data& a, const mesh_data& b) {
 void expect_eq(const object_load& a, const object_load& b) {
   F(utime); F(request_id); F(sender); F(target); F(object_id); F(name); F(uri);
   expect_eq(a.mesh, b.mesh);
-  F(scale); F(units); F(mass_kg); F(density_kg_m3); F(friction); F(replace);
+  F(scale); F(units); F(up_axis); F(mass_kg); F(density_kg_m3); F(friction); F(replace);
 }
 
 void expect_eq(const object_status& a, const object_status& b) {
@@ -82,7 +82,7 @@ void expect_eq(const grasp_plan& a, const grasp_plan& b) {
 void expect_eq(const execute_request& a, const execute_request& b) {
   F(utime); F(request_id); F(sender); F(target); F(object_id); F(uri);
   expect_eq(a.mesh, b.mesh);
-  F(scale); F(units); F(mass_kg); F(density_kg_m3); F(friction); A(placement_position_m);
+  F(scale); F(units); F(up_axis); F(mass_kg); F(density_kg_m3); F(friction); A(placement_position_m);
   A(placement_quaternion);
   expect_eq(a.settings, b.settings);
   expect_eq(a.candidate, b.candidate);

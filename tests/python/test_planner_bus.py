@@ -117,6 +117,57 @@ def test_the_loaded_mass_sets_the_lift_check(client):
         assert "cannot carry its weight at the planned press" in c.reason and "3000 g" in c.reason, c.reason
 
 
+def test_a_bundled_object_keeps_its_manifest_mass(client):
+    """Loaded by uri with mass_kg 0, a bundled object weighs its manifest mass (not density x
+    volume: 0.389 kg for the tokkuri), and object_status says where the mass came from."""
+    import json
+    man = {o["name"]: o for o in json.load(open(os.path.join(MODELS, "objects", "manifest.json")))}
+    st = client.load("tok_manifest", uri="objects/tokkuri.ply")
+    assert st.status == S.OK, st.message
+    assert st.mass_kg == man["tokkuri"]["mass_kg"] == 0.268, st.mass_kg
+    assert "mass 0.268 kg from the manifest " in st.message and "objects/manifest.json (tokkuri)" in st.message
+    given = client.load("tok_given", uri="objects/tokkuri.ply", mass_kg=0.5)
+    assert given.mass_kg == 0.5 and "mass 0.5 kg given" in given.message, given.message
+    # The same mesh inline is no bundled file: density x volume, and the message says so.
+    import trimesh
+    m = trimesh.load(os.path.join(MODELS, "objects", "tokkuri.ply"), force="mesh", process=False)
+    inl = client.load("tok_inline", vertices=m.vertices, triangles=m.faces)
+    assert inl.status == S.OK and inl.mesh_hash == st.mesh_hash, inl.message
+    assert abs(inl.mass_kg - 1000 * inl.volume_m3) < 1e-9 and "density 1000 kg/m^3 x volume" in inl.message
+    real = client.load("real_bottle", uri="real/medicoscopia_bottle.obj", units="cm", up="y")
+    assert real.status == S.OK, real.message
+    assert real.mass_kg == 0.08 and "real/manifest.json (real/medicoscopia_bottle)" in real.message, real.message
+
+
+def test_the_same_mesh_inline_plans_as_by_uri(client):
+    """File by uri and the same arrays inline (the PLY's own vertex order, doubles): the same
+    mesh hash and the same plan, candidate by candidate."""
+    import trimesh
+    m = trimesh.load(os.path.join(MODELS, "objects", "tokkuri.ply"), force="mesh", process=False)
+    a = client.load("tok_a", uri="objects/tokkuri.ply", mass_kg=0.268)
+    b = client.load("tok_b", vertices=m.vertices, triangles=m.faces, mass_kg=0.268)
+    assert a.status == S.OK and b.status == S.OK and a.mesh_hash == b.mesh_hash
+    pa = client.plan("tok_a", settings(include_excluded=True, include_unreachable=True, include_colliding=True, **FAST))
+    pb = client.plan("tok_b", settings(include_excluded=True, include_unreachable=True, include_colliding=True, **FAST))
+    assert pa.status == S.OK and pb.status == S.OK
+    assert (pa.num_generated, pa.num_valid) == (pb.num_generated, pb.num_valid) and pa.num_valid > 0
+    key = lambda c: (c.candidate_id, c.status, c.rank, c.surface_type, tuple(c.position_m), c.stability_index)  # noqa: E731
+    assert [key(c) for c in pa.candidates] == [key(c) for c in pb.candidates]
+
+
+def test_the_up_axis_turns_and_stands_the_mesh(client):
+    """object_load.up_axis: a Y-up file turned to z and stood on z = 0; a bad value refused."""
+    st = client.load("bottle_y", uri="real/medicoscopia_bottle.obj", units="cm", up="y")
+    assert st.status == S.OK, st.message
+    assert st.bbox_min_m[2] == 0.0 and abs(st.bbox_max_m[2] - 0.0867) < 0.001, (st.bbox_min_m, st.bbox_max_m)
+    assert "y up (given) turned to z, stood on z = 0" in st.message, st.message
+    lying = client.load("bottle_z", uri="real/medicoscopia_bottle.obj", units="cm", up="z")
+    assert abs(lying.bbox_max_m[1] - lying.bbox_min_m[1] - 0.0867) < 0.001  # as the file has it
+    bad = client.load("bottle_w", uri="real/medicoscopia_bottle.obj", units="cm", up=9, check=False)
+    assert bad.status == S.ERROR_BAD_REQUEST
+    assert bad.message == "up_axis must be one of UP_FILE, UP_X, UP_Y, UP_Z (0..3), got 9"
+
+
 def test_bus_log_written_and_decoded(daemon, tmp_path):
     log = tmp_path / "bus.lcmlog"
     logger = subprocess.Popen(["lcm-logger", "-q", "-f", str(log)],

@@ -18,6 +18,7 @@
 #include <list>
 #include <map>
 #include <sstream>
+#include <tuple>
 #include <unordered_map>
 
 namespace quadgrasp {
@@ -380,13 +381,20 @@ MessageMesh mesh_from_message(const MeshSource& r, const std::vector<std::string
   if (r.units != quadgrasp::object_load::UNITS_AUTO && units_factor(r.units) == 0)
     throw Refusal{Status::ERROR_BAD_REQUEST, "units must be one of UNITS_AUTO..UNITS_INCH (0..4), got " +
                                                  std::to_string(r.units)};
+  if (r.up_axis < quadgrasp::object_load::UP_FILE || r.up_axis > quadgrasp::object_load::UP_Z)
+    throw Refusal{Status::ERROR_BAD_REQUEST, "up_axis must be one of UP_FILE, UP_X, UP_Y, UP_Z (0..3), got " +
+                                                 std::to_string(r.up_axis)};
   MeshLoadOptions lo;
   lo.max_triangles = max_triangles;
   lo.scale = user_scale * (r.units == quadgrasp::object_load::UNITS_AUTO ? 1.0 : units_factor(r.units));
+  lo.up = r.up_axis == quadgrasp::object_load::UP_X   ? UpAxis::kX
+          : r.up_axis == quadgrasp::object_load::UP_Y ? UpAxis::kY
+          : r.up_axis == quadgrasp::object_load::UP_Z ? UpAxis::kZ
+                                                      : UpAxis::kFile;
 
   auto build = [&](const MeshLoadOptions& o) -> Mesh {
     if (!r.uri.empty()) {
-      std::string path;
+      std::string& path = out.path;
       try {
         path = resolve_model_uri(r.uri, model_roots);
       } catch (const UriError& e) {
@@ -396,7 +404,14 @@ MessageMesh mesh_from_message(const MeshSource& r, const std::vector<std::string
       const auto bytes = fs::file_size(path, ec);
       if (!ec && bytes > (std::uintmax_t(1) << 30))
         throw Refusal{Status::ERROR_TOO_LARGE, "mesh file \"" + r.uri + "\" is over 1 GiB"};
-      return load_mesh(path, o);
+      // A turned mesh is stood on z = 0.
+      MeshLoadOptions fo = o;
+      std::string why;
+      if (fo.up == UpAxis::kFile) std::tie(fo.up, why) = declared_up_axis(path);
+      fo.stand = fo.up != UpAxis::kZ;
+      Mesh m = load_mesh(path, fo);
+      if (!why.empty()) m.report.up_source = why;
+      return m;
     }
     static const quadgrasp::mesh_data kNoMesh{};
     const quadgrasp::mesh_data& m = r.mesh ? *r.mesh : kNoMesh;
@@ -432,7 +447,10 @@ MessageMesh mesh_from_message(const MeshSource& r, const std::vector<std::string
         t[i][k] = idx;
       }
     }
-    return build_mesh(std::move(v), std::move(t), "inline mesh", o);
+    MeshLoadOptions io = o;
+    io.stand = io.up == UpAxis::kX || io.up == UpAxis::kY;
+    io.round_to_float32 = true;  // as load_mesh does: the same mesh as its file gives
+    return build_mesh(std::move(v), std::move(t), "inline mesh", io);
   };
 
   Mesh mesh = build(lo);
@@ -451,6 +469,17 @@ MessageMesh mesh_from_message(const MeshSource& r, const std::vector<std::string
                                               : quadgrasp::object_load::UNITS_M;
     warnings.push_back("units guessed from the size: coordinates multiplied by " + num(f) +
                        " (set units to say what they are)");
+  }
+  if (mesh.report.up_axis != 'z') {
+    out.turned = std::string(1, mesh.report.up_axis) + " up (" + mesh.report.up_source + ") turned to z, stood on z = 0";
+    if (mesh.report.stand_shift != 0) out.turned += " (z + " + num(mesh.report.stand_shift) + " m)";
+  }
+  if (!out.path.empty()) {
+    try {
+      out.bundled = bundled_by_path(out.path);
+    } catch (const ManifestError& e) {
+      warnings.push_back(std::string("the bundled manifest beside the mesh cannot be read: ") + e.what());
+    }
   }
   const double diag = mesh.bbox_diagonal();
   if (!(diag >= 0.005 && diag <= 3.0))
@@ -484,8 +513,8 @@ quadgrasp::object_status PlannerService::load(const quadgrasp::object_load& r) {
       throw Refusal{Status::ERROR_BAD_REQUEST, "density_kg_m3 must be in [0, 1e5] (0 = 1000), got " + num(r.density_kg_m3)};
     if (!std::isfinite(r.friction) || r.friction < 0 || r.friction > 5)
       throw Refusal{Status::ERROR_BAD_REQUEST, "friction must be in [0, 5] (0 = 0.5), got " + num(r.friction)};
-    MessageMesh got = mesh_from_message(MeshSource{r.uri, &r.mesh, r.scale, r.units}, impl_->config.model_roots,
-                                        impl_->config.max_triangles);
+    MessageMesh got = mesh_from_message(MeshSource{r.uri, &r.mesh, r.scale, r.units, r.up_axis},
+                                        impl_->config.model_roots, impl_->config.max_triangles);
     std::vector<std::string> warnings = std::move(got.warnings);
     const double total_scale = got.total_scale;
     const int8_t units = got.units_used;
@@ -518,9 +547,23 @@ quadgrasp::object_status PlannerService::load(const quadgrasp::object_load& r) {
     obj.com = center_of_mass(mesh, &solid);
     obj.volume = mesh_volume(mesh);
     const double density = r.density_kg_m3 == 0 ? 1000.0 : r.density_kg_m3;
-    obj.mass = r.mass_kg > 0 ? r.mass_kg : density * obj.volume;
-    // The lift check needs a weight that means something: given, or of a closed mesh's volume.
-    obj.lift_mass = r.mass_kg > 0 || mesh.report.closed() ? obj.mass : 0.0;
+    // The mass: given, else a bundled object's manifest mass (its file is listed in the
+    // manifest.json beside it: identified by the resolved path, see docs/bus.md), else density x
+    // volume. The lift check needs a weight that means something: one of the first two, or of a
+    // closed mesh's volume.
+    const double manifest_mass = got.bundled ? got.bundled->mass_kg : 0.0;
+    std::string mass_source;
+    if (r.mass_kg > 0) {
+      obj.mass = r.mass_kg;
+      mass_source = "given";
+    } else if (manifest_mass > 0) {
+      obj.mass = manifest_mass;
+      mass_source = "from the manifest " + got.bundled->manifest + " (" + got.bundled->name + ")";
+    } else {
+      obj.mass = density * obj.volume;
+      mass_source = "density " + num(density) + " kg/m^3 x volume";
+    }
+    obj.lift_mass = r.mass_kg > 0 || manifest_mass > 0 || mesh.report.closed() ? obj.mass : 0.0;
     if (!mesh.report.closed()) warnings.push_back("open or non-manifold mesh: centre of mass from the surface");
 
     st.status = Status::OK;
@@ -542,7 +585,8 @@ quadgrasp::object_status PlannerService::load(const quadgrasp::object_load& r) {
     std::ostringstream msg;
     msg << "loaded " << (r.name.empty() ? r.object_id : r.name) << ": " << st.num_triangles << " triangles, "
         << (st.closed ? "closed" : "open") << ", " << num(1e3 * (st.bbox_max_m[2] - st.bbox_min_m[2]), 4)
-        << " mm tall";
+        << " mm tall, mass " << num(obj.mass, 4) << " kg " << mass_source;
+    if (!got.turned.empty()) msg << "; " << got.turned;
     st.message = msg.str();
     st.load_ms = std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - t0).count();
     st.utime = now_us();

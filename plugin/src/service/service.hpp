@@ -11,6 +11,7 @@
 
 #include "mesh/mesh.hpp"
 #include "planner/planner.hpp"
+#include "service/bundled.hpp"
 
 #include <quadgrasp/grasp_candidate.hpp>
 #include <quadgrasp/grasp_plan.hpp>
@@ -25,6 +26,7 @@
 #include <cstddef>
 #include <cstdint>
 #include <memory>
+#include <optional>
 #include <stdexcept>
 #include <string>
 #include <vector>
@@ -89,22 +91,31 @@ class RequestError : public std::runtime_error {
 bool valid_object_id(const std::string& id);
 
 /// Where a request's mesh comes from: a uri inside the model roots, else the inline mesh; scale
-/// after the unit conversion (0 = 1); units = object_load.UNITS_* (AUTO guesses from the size).
+/// after the unit conversion (0 = 1); units = object_load.UNITS_* (AUTO guesses from the size);
+/// up_axis = object_load.UP_* (FILE: as the file declares, z for an inline mesh).
 struct MeshSource {
   std::string uri;
   const quadgrasp::mesh_data* mesh = nullptr;
   double scale = 0.0;
   int8_t units = 0;
+  int8_t up_axis = 0;
 };
 struct MessageMesh {
   Mesh mesh;
   double total_scale = 1.0;       // factor applied to the coordinates
   int8_t units_used = 0;          // object_load.UNITS_* the coordinates were read in
   std::vector<std::string> warnings;
+  std::string path;               // the resolved file of a uri, "" for an inline mesh
+  /// A uri whose file a bundled manifest lists (service/bundled.hpp): its entry (the mass).
+  std::optional<BundledObject> bundled;
+  std::string turned;             // "" or what was done to the axes ("y up (glTF: ...) turned to z, stood on z = 0")
 };
 /// The mesh of an object_load / execute_request: resolved, loaded or copied from the message,
-/// converted to metres and validated (indices, finite coordinates, triangle limit, a size of
-/// 0.005..3 m). Throws RequestError with the status and a message (a bad uri: the UriError's).
+/// converted to metres, turned to z up (a mesh turned from x or y up is also stood on z = 0,
+/// its lowest point at O's origin height) and validated (indices, finite coordinates, triangle
+/// limit, a size of 0.005..3 m). The planner and the simulator's executor both load through it,
+/// so the same fields give both the same object frame O. Throws RequestError with the status
+/// and a message (a bad uri: the UriError's).
 MessageMesh mesh_from_message(const MeshSource& source, const std::vector<std::string>& model_roots,
                               std::size_t max_triangles);
 

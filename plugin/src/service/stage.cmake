@@ -2,6 +2,7 @@
 # (plugin/include/quadgrasp/plugin.h, docs/plugin.md). Included from plugin/CMakeLists.txt.
 target_sources(quadgrasp PRIVATE
   ${CMAKE_CURRENT_SOURCE_DIR}/src/service/service.cpp
+  ${CMAKE_CURRENT_SOURCE_DIR}/src/service/bundled.cpp
   ${CMAKE_CURRENT_SOURCE_DIR}/src/service/snapshot_render.cpp
   ${CMAKE_CURRENT_SOURCE_DIR}/src/service/plugin_api.cpp
 )
@@ -11,3 +12,7 @@ target_compile_definitions(quadgrasp PRIVATE QG_VERSION_STRING="${PROJECT_VERSIO
 
 qg_unit_test(service_test src/service/test/service_test.cpp)
 target_compile_definitions(service_test PRIVATE QG_VERSION_STRING="${PROJECT_VERSION}")
+
+# The same mesh, the same plan: file, inline float32, OBJ and STL re-exports (issue 14).
+qg_unit_test(same_plan_test src/service/test/same_plan_test.cpp)
+set_tests_properties(same_plan_test PROPERTIES TIMEOUT 300)

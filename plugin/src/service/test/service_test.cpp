@@ -262,7 +262,8 @@ TEST(Service, PlanRoundTripAndCache) {
     EXPECT_NEAR(R(i, 2), best.approach[i], 1e-9);
     EXPECT_NEAR(R(i, 1), best.closing[i], 1e-9);
   }
-  for (int i = 1; i < p1.num_candidates; ++i) EXPECT_GE(p1.candidates[i - 1].score, p1.candidates[i].score);
+  // By score, descending; scores within 1e-9 m are ties ranked by clearance (the planner's rank).
+  for (int i = 1; i < p1.num_candidates; ++i) EXPECT_GE(p1.candidates[i - 1].score, p1.candidates[i].score - 1e-9);
   EXPECT_NEAR(best.mu_sum_e_n_m, 0.5 * (best.contact_e_n_m[0] + best.contact_e_n_m[1]), 1e-12);
 
   // The same request again: from the whole-plan cache, identical candidates.

@@ -21,6 +21,7 @@ add_executable(quadgrasp_sim_trial src/trial_main.cpp)
 target_link_libraries(quadgrasp_sim_trial PRIVATE quadgrasp_sim nlohmann_json::nlohmann_json)
 target_compile_options(quadgrasp_sim_trial PRIVATE ${QG_WARNINGS})
 target_compile_definitions(quadgrasp_sim_trial PRIVATE QG_MODELS_DIR="${PROJECT_SOURCE_DIR}/models")
+target_include_directories(quadgrasp_sim_trial PRIVATE ${PROJECT_SOURCE_DIR}/plugin/tools)  # object_input.hpp
 set_target_properties(quadgrasp_sim_trial PROPERTIES RUNTIME_OUTPUT_DIRECTORY ${PROJECT_BINARY_DIR}/sim)
 
 function(qg_sim_test name)

@@ -7,6 +7,7 @@
 #include "clustering/cluster.hpp"
 #include "json.hpp"
 #include "mesh/mesh.hpp"
+#include "object_input.hpp"
 
 #include <algorithm>
 #include <chrono>
@@ -34,12 +35,18 @@ const char* kUsage =
     "usage: quadgrasp_approx [MESH ...] [options]\n"
     "  Approximate meshes with bounded quadric surfaces (Taubin fit + greedy face clustering)\n"
     "  and print, per error level, the clusters by type. Without MESH: every bundled object\n"
-    "  (models/objects/*.ply) and the third-party meshes (models/real/*.obj, scale auto).\n"
+    "  (models/objects/*.ply) and the third-party meshes (models/real/*.obj, with the scale\n"
+    "  and up axis of models/real/manifest.json; a file it does not list: scale auto).\n"
+    "  MESH is a file or a bundled name (duck, real/bottle_a, ...); a file a manifest lists\n"
+    "  takes the manifest's scale and up axis unless --scale / --up are given.\n"
     "options:\n"
     "  --level MM        error level (mean distance threshold) in millimetres; repeatable\n"
     "                    (default: 10, the paper's level, and 2 and 1)\n"
     "  --scale S|auto    scale applied to the mesh coordinates (default 1 for named meshes;\n"
-    "                    auto = the scale the units check suggests, e.g. 0.01 for centimetres)\n"
+    "                    auto = the scale the units check suggests, e.g. 0.01 for centimetres;\n"
+    "                    the scale chosen is printed)\n"
+    "  --up file|x|y|z   the mesh's up axis, turned to z (default file: glTF is Y-up, a COLLADA\n"
+    "                    file's <up_axis>, other formats z; or the manifest's)\n"
     "  --out DIR         write <object>_<level>mm.ply (faces coloured by cluster) into DIR\n"
     "  --json PATH       write every number as JSON to PATH ('-' for stdout)\n"
     "  --max-triangles N refuse meshes with more triangles (default 2000000)\n"
@@ -52,7 +59,7 @@ const char* kUsage =
 
 struct Input {
   std::string path;
-  std::string scale;  // number or "auto"
+  std::string scale;  // number, "auto", or "" (the manifest's, else 1)
 };
 
 [[noreturn]] void usage_error(const std::string& msg) {
@@ -82,7 +89,7 @@ int main(int argc, char** argv) {
   std::vector<Input> inputs;
   std::vector<double> levels;
   std::string out_dir, json_path, models_dir;
-  std::string scale_opt;
+  std::string scale_opt, up_opt;
   std::size_t max_tris = MeshLoadOptions{}.max_triangles;
   bool quiet = false;
   ClusterOptions cluster_options;
@@ -104,6 +111,10 @@ int main(int argc, char** argv) {
       scale_opt = value(a);
       if (scale_opt != "auto" && !(parse_number(a, scale_opt) > 0))
         usage_error("--scale must be positive or 'auto', got '" + scale_opt + "'");
+    } else if (a == "--up") {
+      up_opt = value(a);
+      if (up_opt != "x" && up_opt != "y" && up_opt != "z" && up_opt != "file")
+        usage_error("--up must be x, y or z, got '" + up_opt + "' (or file: the axis the file declares)");
     } else if (a == "--out") {
       out_dir = value(a);
     } else if (a == "--json") {
@@ -128,7 +139,7 @@ int main(int argc, char** argv) {
   }
   if (levels.empty()) levels = {0.010, 0.002, 0.001};
   std::sort(levels.begin(), levels.end(), std::greater<>());
-  for (auto& in : inputs) in.scale = scale_opt.empty() ? "1" : scale_opt;
+  for (auto& in : inputs) in.scale = scale_opt;
   if (inputs.empty()) {
     if (models_dir.empty()) models_dir = QG_MODELS_DIR;
     std::vector<std::string> own, real;
@@ -144,8 +155,17 @@ int main(int argc, char** argv) {
                   "/objects' (set --models-dir or QG_MODELS_DIR)");
     std::sort(own.begin(), own.end());
     std::sort(real.begin(), real.end());
-    for (const auto& p : own) inputs.push_back({p, scale_opt.empty() ? "1" : scale_opt});
-    for (const auto& p : real) inputs.push_back({p, scale_opt.empty() ? "auto" : scale_opt});
+    for (const auto& p : own) inputs.push_back({p, scale_opt});
+    // The suite's files are in arbitrary units: the manifest's scale, else the units check's.
+    for (const auto& p : real) {
+      std::optional<BundledObject> b;
+      try {
+        b = bundled_by_path(p);
+      } catch (const ManifestError& e) {
+        usage_error(e.what());
+      }
+      inputs.push_back({p, !scale_opt.empty() ? scale_opt : b ? "" : "auto"});
+    }
   }
   if (!out_dir.empty()) {
     std::error_code ec;
@@ -164,15 +184,21 @@ int main(int argc, char** argv) {
     Json rec = Json::object();
     rec.set("object", name).set("file", in.path);
     try {
-      MeshLoadOptions lo;
-      lo.max_triangles = max_tris;
-      if (in.scale != "auto") lo.scale = std::stod(in.scale);
-      Mesh mesh = load_mesh(in.path, lo);
-      if (in.scale == "auto" && mesh.report.suggested_scale != 1.0) {
-        lo.scale = mesh.report.suggested_scale;
-        mesh = load_mesh(in.path, lo);
-      }
-      rec.set("scale", lo.scale).set("triangles", static_cast<long>(mesh.num_faces()));
+      tools::ObjectOptions oo;
+      oo.max_triangles = max_tris;
+      oo.stand = false;  // the approximation keeps the coordinates where they are (turned only)
+      oo.mass_kg = 0.0;
+      if (in.scale == "auto") oo.scale_auto = true;
+      else if (!in.scale.empty()) oo.scale = std::stod(in.scale);
+      if (!up_opt.empty()) oo.up = parse_up_axis(up_opt);
+      tools::ObjectInput obj = tools::resolve_object(in.path, models_dir.empty() ? QG_MODELS_DIR : models_dir, oo);
+      const Mesh mesh = tools::load_object(obj);
+      if (!quiet)
+        for (const std::string& note : obj.notes) std::printf("%s: %s\n", name.c_str(), note.c_str());
+      Json notes = Json::array();
+      for (const std::string& note : obj.notes) notes.push(note);
+      rec.set("scale", obj.load.scale).set("up", std::string(1, mesh.report.up_axis)).set("notes", notes);
+      rec.set("triangles", static_cast<long>(mesh.num_faces()));
       Json warn = Json::array();
       for (const auto& w : mesh.report.warnings) warn.push(w);
       rec.set("warnings", warn)

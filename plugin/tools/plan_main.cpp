@@ -37,14 +37,20 @@ const char* kUsage =
     "  for each mesh standing at the PA10's default placement. Without MESH: every bundled\n"
     "  object (models/objects/*.ply).\n"
     "options:\n"
-    "  --scale S|auto    scale applied to the mesh coordinates (default 1: metres; auto = the\n"
-    "                    units check's suggestion, e.g. 0.01 for centimetres)\n"
-    "  --up x|y|z        the mesh's up axis (default z); the mesh is turned so that it points\n"
-    "                    up, and stood on the table (its lowest point at the table top)\n"
+    "  MESH is a file or a bundled object's name: duck, tokkuri, ... (models/objects) or\n"
+    "  real/bottle_a, real/vase2, ... (models/real). A file a manifest lists (models/objects/*.ply,\n"
+    "  models/real/*.obj) takes the manifest's scale, up axis and mass unless given here.\n"
+    "  --scale S|auto    scale applied to the mesh coordinates (default 1: metres, or the manifest's;\n"
+    "                    auto = the units check's suggestion, e.g. 0.01 for centimetres; the\n"
+    "                    scale chosen is printed)\n"
+    "  --up file|x|y|z   the mesh's up axis (default file: glTF is Y-up, a COLLADA file's\n"
+    "                    <up_axis>, other formats z; or the manifest's); the mesh is turned so\n"
+    "                    that it points up, and stood on the table (its lowest point at the top)\n"
     "  --level MM        clustering error level in millimetres; repeatable (default 0.5 1 2 5)\n"
     "  --mu MU           friction coefficient (default 0.5)\n"
     "  --mass KG         the object's mass for the lift check (valid grasps carry the weight\n"
-    "                    at the planned press); default: a bundled object's manifest mass,\n"
+    "                    at the planned press); default: the manifest's mass of a bundled\n"
+    "                    object (models/objects or models/real),\n"
     "                    else none; 0 = no lift check\n"
     "  --depth MM        pad depth past first touch in millimetres (default 2)\n"
     "  --method M        e_n from: auto | closed | quadric | mesh (default auto = quadric)\n"
@@ -159,36 +165,14 @@ std::string row(const char* label, const PlanCandidate* c) {
   return s.str();
 }
 
-// The manifest's mass of a bundled object (a file of models/objects listed in its manifest), else
-// 0. A manifest that cannot be read is an error, not a silent "no mass".
-double manifest_mass(const std::string& models_dir, const std::string& path) {
-  const fs::path dir = fs::path(models_dir) / "objects";
-  std::error_code ec;
-  if (!fs::equivalent(fs::path(path).parent_path(), dir, ec)) return 0.0;
-  const fs::path mpath = dir / "manifest.json";
-  std::ifstream in(mpath);
-  if (!in) return 0.0;
-  try {
-    const nlohmann::json man = nlohmann::json::parse(in);
-    for (const auto& o : man)
-      if (o.value("file", "") == fs::path(path).filename().string()) return o.at("mass_kg").get<double>();
-  } catch (const std::exception& e) {
-    throw std::runtime_error(mpath.string() + ": " + e.what());
-  }
-  return 0.0;
-}
-
 }  // namespace
 
 int main(int argc, char** argv) {
   std::vector<std::string> inputs;
   std::string json_path, models_dir, gripper_path;
-  double scale = 1.0;
-  bool scale_auto = false;
-  char up = 'z';
+  tools::ObjectOptions object_options;
   bool quiet = false;
   PlannerSettings settings;
-  double mass = -1;  // < 0: the manifest's
   std::vector<double> levels;
   if (const char* e = std::getenv("QG_MODELS_DIR")) models_dir = e;
   for (int i = 1; i < argc; ++i) {
@@ -203,22 +187,27 @@ int main(int argc, char** argv) {
     } else if (a == "--scale") {
       const std::string v = value(a);
       if (v == "auto") {
-        scale_auto = true;
+        object_options.scale_auto = true;
+        object_options.scale.reset();
       } else {
-        scale = parse_number(a, v);
+        const double scale = parse_number(a, v);
         if (!(scale > 0)) usage_error("--scale must be positive or 'auto', got '" + v + "'");
+        object_options.scale = scale;
+        object_options.scale_auto = false;
       }
     } else if (a == "--up") {
       const std::string v = value(a);
-      if (v != "x" && v != "y" && v != "z") usage_error("--up must be x, y or z, got '" + v + "'");
-      up = v[0];
+      if (v != "x" && v != "y" && v != "z" && v != "file")
+        usage_error("--up must be x, y or z, got '" + v + "' (or file: the axis the file declares)");
+      object_options.up = parse_up_axis(v);
     } else if (a == "--level") {
       const double mm = parse_number(a, value(a));
       if (!(mm > 0)) usage_error("--level must be positive (millimetres), got " + std::to_string(mm));
       levels.push_back(mm / 1000.0);
     } else if (a == "--mass") {
-      mass = parse_number(a, value(a));
+      const double mass = parse_number(a, value(a));
       if (!(mass >= 0)) usage_error("--mass must be >= 0 kg (0 = no lift check), got " + std::to_string(mass));
+      object_options.mass_kg = mass;
     } else if (a == "--mu") {
       settings.friction_mu = parse_number(a, value(a));
     } else if (a == "--depth") {
@@ -278,14 +267,18 @@ int main(int argc, char** argv) {
   Planner planner;
   Json all = Json::array();
   int failures = 0;
-  for (const std::string& path : inputs) {
-    const std::string name = fs::path(path).stem().string();
+  for (const std::string& arg : inputs) {
+    std::string name = fs::path(arg).stem().string();
+    std::string path = arg;
     try {
-      const Mesh mesh = tools::load_standing_mesh(path, scale, scale_auto, up);
+      tools::ObjectInput in = tools::resolve_object(arg, models_dir, object_options);
+      name = in.name;
+      path = in.path;
+      const Mesh mesh = tools::load_object(in);
       PlanRequest req;
       req.mesh = &mesh;
       req.settings = settings;
-      req.settings.object_mass_kg = mass >= 0 ? mass : manifest_mass(models_dir, path);
+      req.settings.object_mass_kg = in.mass_kg;
       const PlanResult r = planner.plan(req);
       const PlanCandidate* best_convex = nullptr;
       const PlanCandidate* best_cons = nullptr;
@@ -295,6 +288,7 @@ int main(int argc, char** argv) {
         else if (!best_convex) best_convex = &c;
       }
       if (!quiet) {
+        for (const std::string& note : in.notes) std::cout << name << ": " << note << "\n";
         std::cout << name << ": " << r.message << " (";
         if (req.settings.object_mass_kg > 0)
           std::cout << "lift check at " << fmt(req.settings.object_mass_kg * 1e3, 0) << " g; ";
@@ -312,6 +306,11 @@ int main(int argc, char** argv) {
       Json o = Json::object();
       o.set("name", name);
       o.set("path", path);
+      o.set("scale", in.load.scale);
+      o.set("up", std::string(1, mesh.report.up_axis));
+      Json notes = Json::array();
+      for (const std::string& note : in.notes) notes.push(note);
+      o.set("notes", notes);
       o.set("status", to_string(r.status));
       o.set("message", r.message);
       o.set("mesh_hash", r.mesh_hash);
@@ -347,7 +346,7 @@ int main(int argc, char** argv) {
       all.push(o);
     } catch (const std::exception& e) {
       ++failures;
-      std::cerr << "quadgrasp_plan: " << path << ": " << e.what() << "\n";
+      std::cerr << "quadgrasp_plan: " << arg << ": " << e.what() << "\n";
       Json o = Json::object();
       o.set("name", name);
       o.set("path", path);

@@ -176,8 +176,15 @@ int main(int argc, char** argv) {
     const std::string name = fs::path(path).stem().string();
     Mesh mesh;
     try {
-      mesh = tools::load_standing_mesh(path, scale, scale_auto, up);
-    } catch (const MeshError& e) {
+      tools::ObjectOptions oo;  // this tool's own defaults: metres, z up, as given
+      if (!scale_auto) oo.scale = scale;
+      oo.scale_auto = scale_auto;
+      oo.up = parse_up_axis(std::string(1, up));
+      oo.mass_kg = 0.0;
+      tools::ObjectInput in = tools::resolve_object(path, models_dir, oo);
+      mesh = tools::load_object(in);
+      if (scale_auto && !quiet) std::cout << name << ": " << in.notes.front() << "\n";
+    } catch (const std::exception& e) {
       std::cerr << "quadgrasp_render: " << e.what() << "\n";
       status = 2;
       continue;

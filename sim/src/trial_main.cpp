@@ -6,6 +6,7 @@
 // 2 bad command line or bad input (one line on stderr).
 #include "mass_properties.hpp"
 #include "mesh/mesh.hpp"
+#include "object_input.hpp"
 #include "planner/planner.hpp"
 #include "trial.hpp"
 
@@ -33,12 +34,19 @@ namespace {
 
 const char* kUsage =
     "usage: quadgrasp_sim_trial MESH [options]\n"
-    "  Plan grasps for MESH (a file, or the name of a bundled object such as tokkuri) standing at\n"
-    "  the PA10's default placement, then run one simulated pick trial of a candidate: lift, hold,\n"
-    "  and a disturbance ramp (default: a torque about the grasp axis) until the object slips.\n"
+    "  Plan grasps for MESH standing at the PA10's default placement, then run one simulated pick\n"
+    "  trial of a candidate: lift, hold, and a disturbance ramp (default: a torque about the grasp\n"
+    "  axis) until the object slips. MESH is a file or a bundled object's name: duck, tokkuri, ...\n"
+    "  (models/objects) or real/bottle_a, real/vase2, ... (models/real). A file a manifest lists\n"
+    "  takes the manifest's scale, up axis and mass unless given here.\n"
     "options:\n"
     "  --candidate C     best | best-convex | best-constriction | ID (default best)\n"
-    "  --mass KG         object mass (default: the bundled manifest's, else density 1000 kg/m^3)\n"
+    "  --scale S|auto    scale applied to the mesh coordinates (default 1: metres, or the\n"
+    "                    manifest's; auto = the units check's suggestion; the scale chosen is printed)\n"
+    "  --up file|x|y|z   the mesh's up axis, turned to z (default file: glTF is Y-up, a COLLADA\n"
+    "                    file's <up_axis>, other formats z; or the manifest's); the mesh is stood\n"
+    "                    on the table (its lowest point at the table top)\n"
+    "  --mass KG         object mass (default: the manifest's, else density 1000 kg/m^3)\n"
     "  --mu MU           pad friction (default 0.5)\n"
     "  --grip N          finger force limit, N (default: the gripper's max force)\n"
     "  --disturb KIND    torque (about G's closing axis y, on the object; default) | tilt (the arm\n"
@@ -78,6 +86,7 @@ bool constriction(GraspSurface s) { return s == GraspSurface::kHyperboloid || s 
 
 int main(int argc, char** argv) {
   std::string mesh_arg, candidate = "best", json_path, physics_path, models_dir = QG_MODELS_DIR;
+  tools::ObjectOptions object_options;
   double mass = -1, mu = 0.5, grip = 0, rate = -1, max = 0;
   int runs = 5;
   double side_z = NAN, side_r = NAN;
@@ -97,6 +106,25 @@ int main(int argc, char** argv) {
     else if (a == "--mass") {
       mass = number(a, value(a));
       if (!(mass > 0)) fail("--mass must be > 0, got " + std::to_string(mass));
+      object_options.mass_kg = mass;
+    }
+    else if (a == "--scale") {
+      const std::string v = value(a);
+      if (v == "auto") {
+        object_options.scale_auto = true;
+        object_options.scale.reset();
+      } else {
+        const double s = number(a, v);
+        if (!(s > 0)) fail("--scale must be positive or 'auto', got '" + v + "'");
+        object_options.scale = s;
+        object_options.scale_auto = false;
+      }
+    }
+    else if (a == "--up") {
+      const std::string v = value(a);
+      if (v != "x" && v != "y" && v != "z" && v != "file")
+        fail("--up must be x, y or z, got '" + v + "' (or file: the axis the file declares)");
+      object_options.up = parse_up_axis(v);
     }
     else if (a == "--mu") mu = number(a, value(a));
     else if (a == "--grip") grip = number(a, value(a));
@@ -146,25 +174,18 @@ int main(int argc, char** argv) {
                      : disturb == Disturbance::kForce ? 2.0 : 0.2;
   if (disturb == Disturbance::kTilt && max > M_PI) fail("--max: a tilt must be <= pi rad");
 
-  // A bundled name -> models/objects/NAME.ply, with its manifest mass.
-  std::string path = mesh_arg;
-  if (!fs::exists(path) && fs::exists(fs::path(models_dir) / "objects" / (mesh_arg + ".ply")))
-    path = (fs::path(models_dir) / "objects" / (mesh_arg + ".ply")).string();
-  if (mass < 0) {
-    std::ifstream mf(fs::path(models_dir) / "objects" / "manifest.json");
-    if (mf) {
-      try {
-        const auto man = nlohmann::json::parse(mf);
-        for (const auto& o : man)
-          if (o.value("file", "") == fs::path(path).filename().string() &&
-              fs::equivalent(fs::path(path).parent_path(), fs::path(models_dir) / "objects"))
-            mass = o.at("mass_kg").get<double>();
-      } catch (const std::exception&) {
-      }
-    }
-  }
+  // A file or a bundled name, with the manifest's scale, up axis and mass unless given.
+  tools::ObjectInput object;
   try {
-    const Mesh mesh = load_mesh(path);
+    object = tools::resolve_object(mesh_arg, models_dir, object_options);
+  } catch (const std::exception& e) {
+    fail(e.what());
+  }
+  const std::string path = object.path;
+  if (object.mass_kg > 0) mass = object.mass_kg;
+  try {
+    const Mesh mesh = tools::load_object(object);
+    for (const std::string& note : object.notes) std::printf("%s: %s\n", object.name.c_str(), note.c_str());
     PhysicsConfig physics = physics_path.empty() ? load_physics_config(QG_SIM_CONFIG_DIR "/physics.json")
                                                  : load_physics_config(physics_path);
     if (!mesh.report.closed())

@@ -25,3 +25,6 @@ expect_fail("tokkuri;--disturb;wobble" "--disturb wants torque, tilt, force or n
 expect_fail("tokkuri;--disturb;tilt;--max;4" "--max: a tilt must be <= pi rad")
 expect_fail("tokkuri;--rate;0" "--rate must be > 0")
 expect_fail("tokkuri;--bench;--runs;0" "--runs must be an integer in 1..1000")
+expect_fail("tokkuri;--up;w" "--up must be x, y or z, got 'w' \\(or file: the axis the file declares\\)")
+expect_fail("tokkuri;--scale;-1" "--scale must be positive or 'auto', got '-1'")
+expect_fail("real/nonesuch" "no such mesh file or bundled object 'real/nonesuch' \\(bundled: bowl, .*real/bottle_a")

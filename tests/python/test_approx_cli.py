@@ -60,8 +60,10 @@ def test_bad_meshes_are_reported_and_the_good_ones_still_done(tmp_path):
     assert sum(c["faces"] for c in lv["clusters_detail"]) == tok["triangles"]
 
 
-def test_units_check_and_scale_auto():
-    real = ROOT / "models" / "real" / "medicoscopia_bottle.obj"  # centimetres
+def test_units_check_and_scale_auto(tmp_path):
+    # A copy outside models/real: no manifest lists it, so only the units check speaks.
+    real = tmp_path / "medicoscopia_bottle.obj"  # centimetres
+    real.write_bytes((ROOT / "models" / "real" / "medicoscopia_bottle.obj").read_bytes())
     r = run(real, "--level", "1", "--json", "-", "-q")
     assert r.returncode == 0, r.stderr
     (o,) = json.loads(r.stdout)["objects"]
@@ -69,3 +71,37 @@ def test_units_check_and_scale_auto():
     r = run(real, "--level", "1", "--scale", "auto", "--json", "-", "-q")
     (o,) = json.loads(r.stdout)["objects"]
     assert o["scale"] == 0.01 and not any("suggested scale" in w for w in o["warnings"])
+    assert "--scale auto chose 0.01 (the units check's suggestion)" in o["notes"], o["notes"]
+    r = run(real, "--level", "1", "--scale", "auto")  # the table run prints the chosen scale
+    assert "medicoscopia_bottle: --scale auto chose 0.01" in r.stdout, r.stdout
+
+
+def test_a_manifest_file_takes_the_manifests_scale_and_up_axis():
+    """models/real/manifest.json is the suite's truth: a listed file (by path or by its bundled
+    name) gets the manifest's scale and up axis unless --scale/--up say otherwise."""
+    man = json.loads((ROOT / "models" / "real" / "manifest.json").read_text())
+    vase = next(o for o in man["objects"] if o["name"] == "vase2")  # arbitrary units, y up
+    for arg in (ROOT / "models" / "real" / "vase2.obj", "real/vase2"):
+        r = run(arg, "--level", "2", "--json", "-", "-q")
+        assert r.returncode == 0, r.stderr
+        (o,) = json.loads(r.stdout)["objects"]
+        assert o["scale"] == vase["scale"] and o["up"] == "y", o
+        assert any(n.startswith(f"scale {vase['scale']:g}, up y from ") and n.endswith("real/manifest.json")
+                   for n in o["notes"]), o["notes"]
+        assert not any("suggested scale" in w for w in o["warnings"]), o["warnings"]
+    r = run("real/vase2", "--level", "2", "--scale", "1", "--up", "z", "--json", "-", "-q")
+    (o,) = json.loads(r.stdout)["objects"]
+    assert o["scale"] == 1 and o["up"] == "z" and o["notes"] == []
+    r = run("real/nonesuch", "-q")
+    assert r.returncode == 1 and "no such mesh file or bundled object 'real/nonesuch' (bundled: bowl" in r.stderr
+
+
+def test_the_default_run_uses_the_manifest_for_the_real_suite():
+    r = run("--level", "10", "--json", "-", "-q", timeout=600)
+    assert r.returncode == 0, r.stderr
+    man = {o["file"]: o for o in json.loads((ROOT / "models" / "real" / "manifest.json").read_text())["objects"]}
+    by = {Path(o["file"]).name: o for o in json.loads(r.stdout)["objects"]}
+    for f, m in man.items():
+        assert by[f]["ok"] and by[f]["scale"] == m["scale"] and by[f]["up"] == m["up"], (f, by[f].get("scale"))
+        h = by[f]["levels"][0]
+        assert h["clusters"] > 0

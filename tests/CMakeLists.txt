@@ -119,3 +119,11 @@ add_test(NAME orchestrator_outside
 set_tests_properties(orchestrator_outside PROPERTIES
   ENVIRONMENT "PYTHONPATH=${QG_LCMTYPES_PYTHON_DIR}:${PROJECT_SOURCE_DIR}/orchestrator;PYTHONDONTWRITEBYTECODE=1;QG_BUILD_DIR=${PROJECT_BINARY_DIR}"
   TIMEOUT 300)
+
+# Real input everywhere (issue 14): bundled names, manifests' scale/up/mass, --up and up:, --scale
+# auto's message, on quadgrasp_plan, quadgrasp_sim_trial and the trial script.
+add_test(NAME real_input
+  COMMAND ${_qg_pytest} "${CMAKE_CURRENT_SOURCE_DIR}/python/test_real_input.py")
+set_tests_properties(real_input PROPERTIES
+  ENVIRONMENT "PYTHONPATH=${QG_LCMTYPES_PYTHON_DIR}:${PROJECT_SOURCE_DIR}/orchestrator;PYTHONDONTWRITEBYTECODE=1;QG_SOURCE_DIR=${PROJECT_SOURCE_DIR};QG_PLAN=$<TARGET_FILE:quadgrasp_plan>;QG_SIM_TRIAL=$<TARGET_FILE:quadgrasp_sim_trial>"
+  TIMEOUT 600)

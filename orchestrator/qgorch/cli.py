@@ -2,7 +2,7 @@
 
   quadgrasp demo [--out DIR]                     the bundled trial script on the nine objects
   quadgrasp trial FILE.yaml [--out DIR] [--run DIR] [--resume]
-  quadgrasp plan MESH [--units U] [--scale S] [--out DIR]
+  quadgrasp plan MESH [--units U] [--scale S] [--up file|x|y|z] [--out DIR]
   quadgrasp up | down | status                    processes on a bus that outlives the command
   quadgrasp report RUN_DIR
 
@@ -195,16 +195,35 @@ def cmd_report(args, raw_argv):
 
 
 def cmd_plan(args, raw_argv):
-    mesh = os.path.abspath(args.mesh)
-    from .script import _manifest
-    bundled = None
-    if not os.path.isfile(mesh):
+    from .script import _manifest, bundled_by_path
+    try:
         man = _manifest()
-        if args.mesh in man:
-            bundled = man[args.mesh]
-            mesh = os.path.join(paths.models_dir(), "objects", bundled["file"])
-        else:
-            _die(f"no such mesh file: {args.mesh} (nor a bundled object: {', '.join(sorted(man))})")
+    except (OSError, ValueError) as e:
+        _die(f"the bundled manifests cannot be read: {e}")
+    mesh = os.path.abspath(args.mesh)
+    if os.path.isfile(mesh):
+        bundled = bundled_by_path(mesh, man)
+    elif args.mesh in man:
+        bundled = man[args.mesh]
+        mesh = bundled["path"]
+    else:
+        _die(f"no such mesh file or bundled object: {args.mesh} (bundled: {', '.join(sorted(man))})")
+    # A bundled object's scale, up axis and mass come from its manifest unless given.
+    units, scale, up, notes = args.units, args.scale, args.up, []
+    if bundled:
+        given = []
+        if units is None:
+            units = "m"
+            if not scale:
+                scale = bundled["scale"]
+                given.append(f"scale {scale:g}")
+        if up is None:
+            up = bundled["up"]
+            given.append(f"up {up}")
+        if given:
+            notes.append(f"{', '.join(given)} from {os.path.relpath(bundled['manifest'], paths.REPO)}")
+    units = units or "auto"
+    up = up or "file"
     url, own = _bus_context(args, raw_argv)
     from .client import PlannerClient, settings
     from .runner import write_atomic
@@ -213,6 +232,8 @@ def cmd_plan(args, raw_argv):
     out = os.path.abspath(args.out)
     os.makedirs(out, exist_ok=True)
     name = os.path.splitext(os.path.basename(mesh))[0]
+    if bundled and "/" in bundled["name"]:
+        name = bundled["name"].replace("/", "_")  # real/bottle_a -> object id real_bottle_a
     sup = Supervisor(out, [paths.models_dir(), os.path.dirname(mesh)], lcm_url=url, with_sim=False,
                      with_logger=False, allow_network=bool(url)) if own else None
     try:
@@ -224,8 +245,16 @@ def cmd_plan(args, raw_argv):
                 c.target = sup.instance("planner")
             else:
                 c.wait_for_planner(timeout=20)
-            uri = f"objects/{bundled['file']}" if bundled else "file://" + mesh
-            st = c.load(name, uri=uri, units=args.units, scale=args.scale, replace=True, timeout=60)
+            uri = os.path.relpath(mesh, paths.models_dir()) if bundled else "file://" + mesh
+            # mass 0: the planner takes a bundled object's manifest mass itself (and says so).
+            st = c.load(name, uri=uri, units=units, scale=scale, up=up, replace=True, timeout=60)
+            for n in notes:
+                print(f"{name}: {n}")
+            if units == "auto":
+                guessed = any(w.startswith("units guessed") for w in st.warnings)
+                print(f"{name}: --units auto chose scale {st.scale:g}"
+                      + (" (guessed from the size)" if guessed else " (the size looks like metres)"))
+            print(f"{name}: {st.message}")
             plan = c.plan(name, settings(), timeout=180)
             print(f"{name}: {st.num_triangles} triangles, {plan.num_generated} candidates generated, "
                   f"{plan.num_valid} valid ({plan.message})")
@@ -419,10 +448,19 @@ def build_parser():
     p = sub.add_parser("trial", help="run a trial script (YAML)")
     p.add_argument("file")
     run_opts(p)
-    p = sub.add_parser("plan", help="plan one mesh: a table of candidates and a contact sheet")
-    p.add_argument("mesh")
-    p.add_argument("--units", default="auto", choices=["auto", "m", "mm", "cm", "inch"])
-    p.add_argument("--scale", type=float, default=0.0)
+    p = sub.add_parser("plan", help="plan one mesh: a table of candidates and a contact sheet",
+                       description="Plan one mesh: a file, or a bundled object's name (duck, tokkuri, ... of "
+                       "models/objects; real/bottle_a, real/vase2, ... of models/real). A bundled object "
+                       "(also given by its file) takes its manifest's scale, up axis and mass unless "
+                       "--units/--scale/--up say otherwise.")
+    p.add_argument("mesh", help="a mesh file or a bundled name (duck, real/bottle_a)")
+    p.add_argument("--units", default=None, choices=["auto", "m", "mm", "cm", "inch"],
+                   help="units of the coordinates (default auto: guessed from the size; the scale chosen is "
+                   "printed)")
+    p.add_argument("--scale", type=float, default=0.0, help="factor after the units (default 1)")
+    p.add_argument("--up", default=None, choices=["file", "x", "y", "z"],
+                   help="the mesh's up axis, turned to z (default file: glTF is Y-up, a COLLADA file's "
+                   "<up_axis>, other formats z)")
     p.add_argument("--top", type=int, default=15)
     p.add_argument("--out", default=".")
     bus_opts(p)

@@ -34,6 +34,7 @@ import quadgrasp
 import qgbus
 
 UNITS = {"auto": 0, "m": 1, "mm": 2, "cm": 3, "inch": 4}
+UP_AXES = {"file": 0, "x": 1, "y": 2, "z": 3}  # object_load.UP_*
 
 
 class BusError(RuntimeError):
@@ -299,7 +300,7 @@ class PlannerClient:
         return reply
 
     # -- the planner's requests
-    def load(self, object_id, vertices=None, triangles=None, uri="", units="m", scale=0.0,
+    def load(self, object_id, vertices=None, triangles=None, uri="", units="m", scale=0.0, up="file",
              name="", mass_kg=0.0, density=0.0, friction=0.0, replace=False, timeout=20.0,
              check=True, request_id=""):
         r = quadgrasp.object_load()
@@ -312,6 +313,7 @@ class PlannerClient:
         elif not uri:
             raise ValueError("load needs a uri or vertices and triangles")
         r.units = UNITS[units] if isinstance(units, str) else int(units)
+        r.up_axis = UP_AXES[up] if isinstance(up, str) else int(up)
         r.scale = float(scale)
         r.mass_kg = float(mass_kg)
         r.density_kg_m3 = float(density)
@@ -348,7 +350,7 @@ class PlannerClient:
 
     # -- the executor's request
     def execute(self, object_id, candidate, settings_msg=None, uri="", vertices=None,
-                triangles=None, units="m", scale=0.0, mass_kg=0.0, density=0.0, friction=0.0,
+                triangles=None, units="m", scale=0.0, up="file", mass_kg=0.0, density=0.0, friction=0.0,
                 placement=None, lift_height_m=0.0, hold_time_s=0.0, grip_force_n=0.0,
                 disturb="torque", disturb_rate=0.0, disturb_max=0.0, slip_limit_mm=0.0,
                 slip_limit_deg=0.0, max_sim_time_s=0.0, seed=0, snapshot_phases=(),
@@ -368,6 +370,7 @@ class PlannerClient:
         if vertices is not None:
             r.mesh = mesh_data(vertices, triangles)
         r.units = UNITS[units] if isinstance(units, str) else int(units)
+        r.up_axis = UP_AXES[up] if isinstance(up, str) else int(up)
         r.scale = float(scale)
         r.mass_kg = float(mass_kg)
         r.density_kg_m3 = float(density)

@@ -14,6 +14,7 @@ import time
 
 import quadgrasp
 
+from . import paths
 from .client import PHASES, REASONS, BusError, BusTimeout, ExecutorLost, settings
 from .script import SURFACE_NAMES
 
@@ -104,7 +105,8 @@ class Runner:
     # -- the object on the bus
     def _mesh_args(self, o):
         if self.use_uri:
-            return {"uri": f"objects/{os.path.basename(o.mesh_path)}" if o.bundled else "file://" + o.mesh_path}
+            # A bundled object by its path under models/ ("objects/duck.ply", "real/bottle_a.obj").
+            return {"uri": os.path.relpath(o.mesh_path, paths.models_dir()) if o.bundled else "file://" + o.mesh_path}
         if o.name not in self.meshes:
             import trimesh
             m = trimesh.load(o.mesh_path, force="mesh", process=False)
@@ -144,7 +146,7 @@ class Runner:
             try:
                 self.c.target = self.planner or ""
                 m = self._mesh_args(o)
-                st = self.c.load(o.name, units=o.units, scale=o.scale, mass_kg=o.mass_kg, friction=o.friction,
+                st = self.c.load(o.name, units=o.units, scale=o.scale, up=o.up, mass_kg=o.mass_kg, friction=o.friction,
                                  name=o.name, replace=True, timeout=60, **m)
                 t0 = time.perf_counter()
                 plan = self.c.plan(o.name, self._settings(o), timeout=180)
@@ -187,7 +189,7 @@ class Runner:
     def _execute(self, o, cand, repeat, seed):
         t = o.trial
         return self.c.execute(
-            o.name, cand, settings_msg=self._settings(o), units=o.units, scale=o.scale, mass_kg=o.mass_kg,
+            o.name, cand, settings_msg=self._settings(o), units=o.units, scale=o.scale, up=o.up, mass_kg=o.mass_kg,
             friction=o.friction, placement=o.placement, lift_height_m=t["lift_height_m"],
             hold_time_s=t["hold_time_s"], grip_force_n=t["grip_force_n"], disturb=t["disturb"],
             disturb_rate=t["disturb_rate"], disturb_max=t["disturb_max"], slip_limit_mm=t["slip_limit_mm"],

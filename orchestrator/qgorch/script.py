@@ -21,6 +21,7 @@ PHASES = ("QUEUED", "PLANNING_PATH", "PRE_GRASP", "APPROACH", "CLOSE", "LIFT", "
           "DISTURB", "DONE", "FAILED")
 DISTURB = ("none", "torque", "tilt", "force")
 UNITS = ("auto", "m", "mm", "cm", "inch")
+UP_AXES = ("file", "x", "y", "z")
 KINDS = {  # selection kind -> surface types (grasp_candidate.* codes)
     "any": (1, 2, 3, 4), "convex": (1, 2), "constriction": (3, 4), "ellipsoid": (1,),
     "cylinder": (2,), "hyperboloid": (3,), "two_surface": (4,),
@@ -72,6 +73,7 @@ class ObjectSpec:
     units: str
     scale: float
     mass_kg: float
+    up: str              # file | x | y | z (object_load.UP_*)
     friction: float
     placement: tuple | None   # ((x, y, z), (w, x, y, z)) or None = the PA10's default
     trial: dict
@@ -95,11 +97,39 @@ class Script:
                     yield o, s, r
 
 
+REAL_FORMAT = "quadgrasp-real-manifest-1"
+
+
 def _manifest():
-    p = os.path.join(paths.models_dir(), "objects", "manifest.json")
-    with open(p) as f:
-        m = json.load(f)
-    return {o["name"]: o for o in (m["objects"] if isinstance(m, dict) else m)}
+    """The bundled objects by name: models/objects/manifest.json's under their names ("duck"),
+    models/real/manifest.json's under "real/" + name ("real/bottle_a"), the names that
+    quadgrasp_plan and quadgrasp_sim_trial accept too. Each entry is the manifest's own dict
+    plus "path" (the mesh file), "manifest" (its file), "scale" (to metres) and "up" (x|y|z).
+    The one reader of both manifests on the Python side."""
+    out = {}
+    for folder in ("objects", "real"):
+        p = os.path.join(paths.models_dir(), folder, "manifest.json")
+        if folder != "objects" and not os.path.isfile(p):
+            continue
+        with open(p) as f:
+            m = json.load(f)
+        if isinstance(m, dict) and m.get("format") not in (None, REAL_FORMAT):
+            raise ValueError(f"{p}: unknown manifest format {m.get('format')!r}")
+        for o in (m["objects"] if isinstance(m, dict) else m):
+            name = o["name"] if folder == "objects" else f"{folder}/{o['name']}"
+            out[name] = dict(o, name=name, path=os.path.join(paths.models_dir(), folder, o["file"]),
+                             manifest=p, scale=float(o.get("scale", 1.0)), up=o.get("up", "z"))
+    return out
+
+
+def bundled_by_path(path, manifest=None):
+    """The manifest entry of a mesh file that a bundled manifest lists, else None."""
+    man = _manifest() if manifest is None else manifest
+    real = os.path.realpath(path)
+    for o in man.values():
+        if os.path.realpath(o["path"]) == real:
+            return o
+    return None
 
 
 class _Checker:
@@ -313,11 +343,12 @@ def load_script(path, text=None):
         if not isinstance(o, dict):
             c.note(w, "must be a mapping (name, mesh, ...)")
             continue
-        c.unknown(o, ("name", "mesh", "units", "scale", "mass_kg", "friction", "placement", "trial", "select"), w)
+        c.unknown(o, ("name", "mesh", "units", "scale", "up", "mass_kg", "friction", "placement", "trial",
+                      "select"), w)
         default_name = None
         if isinstance(o.get("mesh"), str) and o.get("mesh"):
-            default_name = o["mesh"] if o["mesh"] in manifest else \
-                re.sub(r"[^A-Za-z0-9_.-]", "_", os.path.splitext(os.path.basename(o["mesh"]))[0])[:64]
+            default_name = re.sub(r"[^A-Za-z0-9_.-]", "_", o["mesh"] if o["mesh"] in manifest else
+                                  os.path.splitext(os.path.basename(o["mesh"]))[0])[:64]
         nm = o.get("name", default_name)
         if not isinstance(nm, str) or not _ID.match(nm):
             c.note(f"{w}.name", f"must be 1..64 characters of [A-Za-z0-9_.-], got {nm!r}")
@@ -331,22 +362,37 @@ def load_script(path, text=None):
         if not isinstance(mesh, str) or not mesh:
             c.note(f"{w}.mesh", "is required: a bundled object's name "
                    f"({', '.join(sorted(manifest)) or 'none found'}) or a mesh file path")
+        entry = None
+        if not isinstance(mesh, str) or not mesh:
+            c.note(f"{w}.mesh", "is required: a bundled object's name "
+                   f"({', '.join(sorted(manifest)) or 'none found'}) or a mesh file path")
         elif mesh in manifest:
-            bundled = True
-            mesh_path = os.path.join(paths.models_dir(), "objects", manifest[mesh]["file"])
+            entry = manifest[mesh]
+            mesh_path = entry["path"]
         else:
             mesh_path = os.path.abspath(os.path.join(base, os.path.expanduser(mesh)))
             if not os.path.isfile(mesh_path):
                 c.note(f"{w}.mesh", f"no such file: {mesh_path} (and not a bundled object: "
                        f"{', '.join(sorted(manifest))})")
+            else:
+                entry = bundled_by_path(mesh_path, manifest)  # a bundled file given by its path
+        bundled = entry is not None
+        # A bundled object's scale, up axis and mass come from its manifest unless given here.
         units = o.get("units", "m")
         if units not in UNITS:
             c.note(f"{w}.units", f"must be one of {', '.join(UNITS)}, got {units!r}")
-        scale = 1.0
+        scale = float(entry["scale"]) if bundled and "units" not in o else 1.0
         if "scale" in o:
             s = c.number(o, "scale", w, positive=True)
             scale = float(s) if s is not None else 1.0
-        mass = float(manifest[mesh].get("mass_kg", 0.0)) if bundled else 0.0
+        up = entry["up"] if bundled else "file"
+        if "up" in o:
+            if o["up"] not in UP_AXES:
+                c.note(f"{w}.up", f"must be one of {', '.join(UP_AXES)} (the mesh's up axis: file = as the file "
+                       f"declares, glTF Y, a COLLADA file's <up_axis>, else z), got {o['up']!r}")
+            else:
+                up = o["up"]
+        mass = float(entry.get("mass_kg", 0.0)) if bundled else 0.0
         if "mass_kg" in o:
             m = c.number(o, "mass_kg", w, positive=True)
             if m is not None and m > 100:
@@ -377,8 +423,9 @@ def load_script(path, text=None):
                     placement = (tuple(float(x) for x in pos), (math.cos(h), 0.0, 0.0, math.sin(h)))
         otrial = _trial(c, o.get("trial"), f"{w}.trial", trial)
         osel = _select(c, o.get("select"), f"{w}.select") or copy.deepcopy(select)
-        script.objects.append(ObjectSpec(nm, mesh_path, bundled, units, scale, mass, friction, placement,
-                                         otrial, osel))
+        script.objects.append(ObjectSpec(name=nm, mesh_path=mesh_path, bundled=bundled, units=units, scale=scale,
+                                         mass_kg=mass, up=up, friction=friction, placement=placement,
+                                         trial=otrial, select=osel))
     if c.problems:
         def line_of(p):
             m = re.match(r"^[^:]*:(\d+):", p)

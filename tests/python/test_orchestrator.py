@@ -400,3 +400,23 @@ def test_a_hung_planner_is_restarted_and_the_object_planned(tmp_path):
     assert all(r["status"] == "OK" for r in records(run))
     meta = json.load(open(os.path.join(run, "run.json")))
     assert any(e["role"] == "planner" and "restarted" in e["what"] for e in meta["events"]), meta["events"]
+
+
+def test_plan_takes_bundled_names_with_their_manifests(tmp_path):
+    """`quadgrasp plan real/NAME`: the suite's manifest gives the scale and up axis (sent in the
+    object_load), the planner gives the manifest mass itself; a file no manifest lists with
+    --units auto prints the scale the planner chose."""
+    r = quadgrasp("plan", "real/medicoscopia_bottle", "--top", "3", "--out", str(tmp_path))
+    assert r.returncode == 0, r.stderr
+    assert "real_medicoscopia_bottle: scale 0.01, up y from models/real/manifest.json" in r.stdout, r.stdout
+    assert "mass 0.08 kg from the manifest" in r.stdout and "y up (given) turned to z, stood on z = 0" in r.stdout
+    assert os.path.exists(tmp_path / "real_medicoscopia_bottle_sheet.png")
+    copy = tmp_path / "bottle_cm.obj"
+    with open(os.path.join(REPO, "models", "real", "medicoscopia_bottle.obj"), "rb") as f:
+        copy.write_bytes(f.read())
+    r = quadgrasp("plan", str(copy), "--up", "y", "--top", "1", "--out", str(tmp_path))
+    assert r.returncode == 0, r.stderr
+    assert "bottle_cm: --units auto chose scale 0.01 (guessed from the size)" in r.stdout, r.stdout
+    r = quadgrasp("plan", "real/nonesuch", "--out", str(tmp_path))
+    assert r.returncode == 2 and "no such mesh file or bundled object: real/nonesuch (bundled: " in r.stderr
+    assert "real/vase2" in r.stderr

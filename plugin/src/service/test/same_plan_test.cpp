@@ -13,6 +13,8 @@
 #include "service/bundled.hpp"
 #include "service/service.hpp"
 
+#include <quadgrasp/status.hpp>
+
 #include <gtest/gtest.h>
 
 #include <algorithm>
@@ -251,6 +253,48 @@ TEST(SamePlan, AStandingZUpInlineCopyOfALoadedMeshIsTheSameMesh) {
   EXPECT_EQ(a.vertices, b.vertices);
   EXPECT_EQ(a.triangles, b.triangles);
   EXPECT_EQ(mesh_hash(a), mesh_hash(b));
+}
+
+TEST(SamePlan, TheUpAxisGivesTheSameObjectFrameByUriAndInline) {
+  // A Y-up centimetre file of the suite, by uri and as inline arrays (its own coordinates as
+  // read, in centimetres), both with UNITS_CM and UP_Y: turned to z up, stood on z = 0, the same
+  // vertices. The simulator's executor loads through mesh_from_message too: the same O.
+  const std::string file = kModels + "/real/medicoscopia_bottle.obj";
+  MeshSource s;
+  s.uri = "real/medicoscopia_bottle.obj";
+  s.units = quadgrasp::object_load::UNITS_CM;
+  s.up_axis = quadgrasp::object_load::UP_Y;
+  const MessageMesh a = mesh_from_message(s, {kModels}, 300'000);
+  EXPECT_EQ(a.mesh.report.up_axis, 'y');
+  EXPECT_EQ(a.mesh.report.bbox_min.z(), 0.0);
+  EXPECT_NEAR(a.mesh.report.bbox_max.z(), 0.0867, 0.001);  // the manifest's height
+  EXPECT_NE(a.turned.find("y up (given) turned to z, stood on z = 0"), std::string::npos) << a.turned;
+  ASSERT_TRUE(a.bundled.has_value());
+  EXPECT_EQ(a.bundled->name, "real/medicoscopia_bottle");
+  const Mesh raw = load_mesh(file);  // centimetres, y up, as the file has them
+  const quadgrasp::mesh_data copy = inline_copy(Arrays{raw.vertices, raw.triangles}, false);
+  MeshSource inl = s;
+  inl.uri.clear();
+  inl.mesh = &copy;
+  const MessageMesh b = mesh_from_message(inl, {kModels}, 300'000);
+  EXPECT_EQ(b.mesh.vertices, a.mesh.vertices);
+  EXPECT_EQ(b.mesh.triangles, a.mesh.triangles);
+  EXPECT_FALSE(b.bundled.has_value());
+  // UP_FILE: an OBJ declares no up axis, so nothing is turned and nothing stood.
+  s.up_axis = quadgrasp::object_load::UP_FILE;
+  const MessageMesh c = mesh_from_message(s, {kModels}, 300'000);
+  EXPECT_EQ(c.mesh.report.up_axis, 'z');
+  EXPECT_TRUE(c.turned.empty());
+  EXPECT_NEAR(c.mesh.report.bbox_max.y() - c.mesh.report.bbox_min.y(), 0.0867, 0.001);
+  // A bad up_axis is refused with what would be right.
+  s.up_axis = 7;
+  try {
+    mesh_from_message(s, {kModels}, 300'000);
+    FAIL() << "no error";
+  } catch (const RequestError& e) {
+    EXPECT_EQ(e.status, quadgrasp::status::ERROR_BAD_REQUEST);
+    EXPECT_EQ(e.message, "up_axis must be one of UP_FILE, UP_X, UP_Y, UP_Z (0..3), got 7");
+  }
 }
 
 }  // namespace

@@ -45,6 +45,7 @@ Slices slice(const Mesh& mesh, const Eigen::Vector3d& axis_in, const ProfileOpti
   s.prof.h0 = hmin + 0.5 * step;
   s.n = static_cast<int>(std::floor((hmax - hmin) / step));
   const int nd = o.directions;
+  s.prof.widths.assign(nd, std::vector<double>(s.n, kNaN));  // direction(d) needs the count
   std::vector<Eigen::Vector3d> dirs(nd);
   for (int d = 0; d < nd; ++d) dirs[d] = s.prof.direction(d);
   s.lo.assign(nd, std::vector<double>(s.n, INFINITY));
@@ -88,7 +89,6 @@ Slices slice(const Mesh& mesh, const Eigen::Vector3d& axis_in, const ProfileOpti
         }
     }
   }
-  s.prof.widths.assign(nd, std::vector<double>(s.n, kNaN));
   for (int d = 0; d < nd; ++d)
     for (int k = 0; k < s.n; ++k)
       if (s.hi[d][k] >= s.lo[d][k]) s.prof.widths[d][k] = s.hi[d][k] - s.lo[d][k];

@@ -1,0 +1,133 @@
+// Width-profile constrictions (surfaces/profile.hpp) against surfaces of revolution whose radius
+// r(z) is known in closed form: the profile is 2 r(z) to within the polygon's chord factor, and
+// the constriction sits where r has its minimum, in any pose; shapes without a waist have none.
+#include "surfaces/profile.hpp"
+#include "testing/shapes.hpp"
+
+#include <gtest/gtest.h>
+
+#include <cmath>
+#include <random>
+#include <stdexcept>
+
+namespace quadgrasp {
+namespace {
+
+constexpr int kSegments = 96;
+
+// An hourglass: r(z) = 0.035 - 0.02 exp(-((z - 0.08) / 0.02)^2), z in [0, 0.16]; waist r = 0.015
+// at z = 0.08.
+double hourglass_r(double z) { return 0.035 - 0.02 * std::exp(-std::pow((z - 0.08) / 0.02, 2)); }
+
+Mesh hourglass(const Eigen::Isometry3d& X = Eigen::Isometry3d::Identity()) {
+  std::vector<std::pair<double, double>> prof;
+  for (int i = 0; i <= 160; ++i) prof.emplace_back(hourglass_r(i * 1e-3), i * 1e-3);
+  testing::Soup s = testing::revolution(prof, kSegments);
+  s.transform(X);
+  return build_mesh(s.vertices, s.triangles, "hourglass");
+}
+
+TEST(Profile, WidthIsTwiceTheRadiusOfRevolution) {
+  const Mesh m = hourglass();
+  const WidthProfile p = width_profile(m, Eigen::Vector3d::UnitZ());
+  ASSERT_EQ(p.widths.size(), 8u);
+  ASSERT_GT(p.widths[0].size(), 150u);
+  const double chord = std::cos(M_PI / kSegments);  // a regular polygon's width lies in [2r cos, 2r]
+  for (std::size_t d = 0; d < p.widths.size(); ++d)
+    for (std::size_t k = 0; k < p.widths[d].size(); ++k) {
+      const double z = p.h0 + k * p.step;
+      // The mesh is linear between its 1 mm rings: the chord error 2 max|r''| h^2 / 8 = 2.5e-5 m
+      // (r'' <= 100 /m at the waist) comes on top.
+      const double r = hourglass_r(z);
+      EXPECT_GE(p.widths[d][k], 2 * r * chord - 3e-5) << "d " << d << " z " << z;
+      EXPECT_LE(p.widths[d][k], 2 * r + 3e-5) << "d " << d << " z " << z;
+    }
+}
+
+void expect_waist(const std::vector<ProfileConstriction>& found, const Eigen::Isometry3d& X) {
+  const Eigen::Vector3d axis = X.linear() * Eigen::Vector3d::UnitZ();
+  const Eigen::Vector3d centre = X * Eigen::Vector3d(0, 0, 0.08);
+  ASSERT_EQ(found.size(), 2u);  // along the narrowest direction and across it
+  EXPECT_LT(std::abs(found[0].closing.dot(found[1].closing)), 1e-9);
+  for (const ProfileConstriction& c : found) {
+    EXPECT_NEAR(c.axis.dot(axis), 1.0, 1e-12);
+    EXPECT_NEAR(c.height, axis.dot(centre), 1.5e-3);
+    // The polygon's chord factor, the rings' chord error (2.5e-5 m) and a slice 0.5 mm off the
+    // waist (2 (r(0.0795) - r(0.08)) = 2.5e-5 m).
+    EXPECT_NEAR(c.width, 0.030, 0.030 * (1 - std::cos(M_PI / kSegments)) + 6e-5);
+    EXPECT_NEAR(c.closing.dot(axis), 0.0, 1e-12);
+    EXPECT_NEAR(c.closing.norm(), 1.0, 1e-12);
+    // The extreme points are on the waist ring, on opposite sides along the closing direction.
+    for (const Eigen::Vector3d& q : {c.point0, c.point1}) {
+      const Eigen::Vector3d rel = q - centre;
+      const Eigen::Vector3d radial = rel - rel.dot(axis) * axis;
+      EXPECT_NEAR(radial.norm(), 0.015, 2e-4);
+    }
+    EXPECT_NEAR((c.point1 - c.point0).dot(c.closing), c.width, 1e-12);
+    EXPECT_LT((c.point0 - centre).dot(c.closing), 0.0);
+    // Growth on both sides within the 30 mm window: r(0.05) = r(0.11) = 0.0349 m.
+    EXPECT_NEAR(c.below, 2 * hourglass_r(0.05), 6e-4);
+    EXPECT_NEAR(c.above, 2 * hourglass_r(0.11), 6e-4);
+  }
+}
+
+TEST(Profile, HourglassWaist) {
+  expect_waist(find_profile_constrictions(hourglass(), Eigen::Vector3d::UnitZ()), Eigen::Isometry3d::Identity());
+}
+
+TEST(Profile, HourglassWaistInAnyPose) {
+  std::mt19937_64 rng(14);
+  for (int i = 0; i < 5; ++i) {
+    const Eigen::Isometry3d X = testing::random_pose(rng);
+    SCOPED_TRACE(i);
+    expect_waist(find_profile_constrictions(hourglass(X), X.linear() * Eigen::Vector3d::UnitZ()), X);
+  }
+}
+
+TEST(Profile, SnowmanNeck) {
+  const double r1 = 0.04, r2 = 0.03, d = 0.055;
+  const auto [zn, rn] = testing::snowman_neck(r1, r2, d);
+  const testing::Soup s = testing::snowman(r1, r2, d, 64);
+  const Mesh m = build_mesh(s.vertices, s.triangles, "snowman");
+  const auto found = find_profile_constrictions(m, Eigen::Vector3d::UnitZ());
+  ASSERT_FALSE(found.empty());
+  for (const ProfileConstriction& c : found) {
+    EXPECT_NEAR(c.height, zn, 1.5e-3);
+    EXPECT_NEAR(c.width, 2 * rn, 2e-3);
+  }
+}
+
+TEST(Profile, NoWaistNoConstriction) {
+  // A cylinder, a sphere, a cone and a bottle whose neck runs out at the top: nothing grows on
+  // both sides of a minimum.
+  const testing::Soup cyl = testing::revolution({{0.03, 0.0}, {0.03, 0.05}, {0.03, 0.1}}, 64);
+  const testing::Soup cone = testing::revolution({{0.05, 0.0}, {0.01, 0.12}}, 64);
+  for (const testing::Soup& s : {cyl, cone, testing::sphere(0.04, 4000), testing::flat_bottle(6000)}) {
+    const Mesh m = build_mesh(s.vertices, s.triangles, "shape");
+    EXPECT_TRUE(find_profile_constrictions(m, Eigen::Vector3d::UnitZ()).empty());
+  }
+}
+
+TEST(Profile, WiderThanMaxWidthIsNoConstriction) {
+  ProfileOptions o;
+  o.max_width = 0.025;  // the waist is 30 mm wide
+  EXPECT_TRUE(find_profile_constrictions(hourglass(), Eigen::Vector3d::UnitZ(), o).empty());
+}
+
+TEST(Profile, BadInputThrows) {
+  const Mesh m = hourglass();
+  ProfileOptions o;
+  o.step = 0;
+  EXPECT_THROW(find_profile_constrictions(m, Eigen::Vector3d::UnitZ(), o), std::invalid_argument);
+  o = {};
+  o.directions = 0;
+  EXPECT_THROW(find_profile_constrictions(m, Eigen::Vector3d::UnitZ(), o), std::invalid_argument);
+  o = {};
+  o.min_ratio = 0.5;
+  EXPECT_THROW(width_profile(m, Eigen::Vector3d::UnitZ(), o), std::invalid_argument);
+  EXPECT_THROW(find_profile_constrictions(m, Eigen::Vector3d::Zero()), std::invalid_argument);
+  EXPECT_THROW(find_profile_constrictions(m, Eigen::Vector3d(NAN, 0, 1)), std::invalid_argument);
+}
+
+}  // namespace
+}  // namespace quadgrasp

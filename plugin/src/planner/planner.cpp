@@ -723,8 +723,30 @@ PlanResult Planner::plan(const PlanRequest& request) {
     if (S.support_plane) {
       Eigen::Isometry3d X_pre = pc.X_OG;
       X_pre.translation() -= G.approach.distance_m * pc.X_OG.linear().col(2);
-      const double cl = std::min(plane_clearance(G, pc.X_OG, pc.opening, plane_p, plane_n),
-                                 plane_clearance(G, X_pre, pc.opening, plane_p, plane_n));
+      double cl = std::min(plane_clearance(G, pc.X_OG, pc.opening, plane_p, plane_n),
+                           plane_clearance(G, X_pre, pc.opening, plane_p, plane_n));
+      // A search grasp coming down towards the table whose finger tips would reach it is
+      // raised along the approach until they clear it by 1 mm, as long as the grasp point stays
+      // on the pads (at most 0.4 pad length): an object lying on the table (a tool, a
+      // bottle on its side) is pinched above its equator instead of not at all.
+      const Eigen::Vector3d a = pc.X_OG.linear().col(2);
+      const bool is_search = c.surface == GraspSurface::kPlanar || c.surface == GraspSurface::kProfile ||
+                             c.pattern >= pattern_count(c.surface);
+      if (cl < 0 && is_search && a.dot(plane_n) < -0.5) {
+        const double lift = (1e-3 - cl) / -a.dot(plane_n);
+        if (lift <= 0.4 * G.pad.length_m) {
+          Eigen::Isometry3d X = pc.X_OG;
+          X.translation() -= lift * a;
+          Eigen::Isometry3d Xp = X;
+          Xp.translation() -= G.approach.distance_m * a;
+          const double cl2 = std::min(plane_clearance(G, X, pc.opening, plane_p, plane_n),
+                                      plane_clearance(G, Xp, pc.opening, plane_p, plane_n));
+          if (cl2 >= 0) {
+            pc.X_OG = pc.X_OG_initial = X;
+            cl = cl2;
+          }
+        }
+      }
       if (cl < 0) {
         pc.collision_flags |= 2;
         pc.clearance = cl;
@@ -1271,6 +1293,26 @@ PlanResult Planner::plan(const PlanRequest& request) {
     m << "; excluded:";
     for (int s = 1; s < 8; ++s)
       if (res.excluded_by_status[s]) m << " " << to_string(static_cast<CandidateStatus>(s)) << " " << res.excluded_by_status[s];
+    // Whether any part fits between the fingers: the narrowest section across the table normal.
+    const WidthProfile wp = width_profile(mesh, plane_n);
+    double narrowest = INFINITY, at = 0.0, base = INFINITY;
+    for (const Eigen::Vector3d& v : mesh.vertices) base = std::min(base, plane_n.dot(v));
+    for (const auto& w : wp.widths)
+      for (std::size_t k = 0; k < w.size(); ++k)
+        if (w[k] < narrowest) {
+          narrowest = w[k];
+          at = wp.h0 + k * wp.step - base;
+        }
+    if (std::isfinite(narrowest)) {
+      const double stroke = G.stroke.max_opening_m;
+      if (narrowest > stroke)
+        m << "; no part of the object is narrower than the gripper's " << num(stroke * 1e3, 3) << " mm stroke (its "
+          << "narrowest section across the table normal is " << num(narrowest * 1e3, 3) << " mm, " << num(at * 1e3, 3)
+          << " mm up)";
+      else
+        m << "; its narrowest section across the table normal, " << num(narrowest * 1e3, 3) << " mm at "
+          << num(at * 1e3, 3) << " mm up, fits the gripper's " << num(stroke * 1e3, 3) << " mm stroke";
+    }
   }
   res.message = m.str();
   res.total_ms = std::chrono::duration<double, std::milli>(Clock::now() - t_start).count();

@@ -25,7 +25,7 @@ struct Slices {
 };
 
 Slices slice(const Mesh& mesh, const Eigen::Vector3d& axis_in, const ProfileOptions& o) {
-  if (!(o.step > 0) || o.directions < 1 || o.directions > 64 || !(o.flat >= 0) || !(o.window > 0) ||
+  if (!(o.step > 0) || o.directions < 1 || o.directions > 64 || !(o.flat >= 0) || !(o.window > 0) || !(o.max_plateau >= 0) ||
       !(o.min_growth >= 0) || !(o.min_ratio >= 1) || !(o.max_width > 0) || !(o.end_margin >= 0) || o.max_slices < 8)
     throw std::invalid_argument("profile options: step, window and max_width must be positive, directions 1..64, "
                                 "min_ratio >= 1, max_slices >= 8");
@@ -113,8 +113,9 @@ std::vector<ProfileConstriction> find_profile_constrictions(const Mesh& mesh, co
   std::vector<ProfileConstriction> out;
   if (s.n == 0) return out;
   const double step = s.prof.step;
-  const int flat = static_cast<int>(std::round(o.flat / step)), win = std::max(1, static_cast<int>(std::round(o.window / step)));
+  const int flat = static_cast<int>(std::round(o.flat / step));
   const int margin = static_cast<int>(std::ceil(o.end_margin / step));
+  const int reach = static_cast<int>(std::round((o.max_plateau + o.window) / step));
   // Per slice, the direction of the smallest width that is a constriction there.
   struct Hit {
     int k, d;
@@ -131,12 +132,19 @@ std::vector<ProfileConstriction> find_profile_constrictions(const Mesh& mesh, co
       bool minimum = true;
       for (int j = std::max(0, k - flat); j <= std::min(s.n - 1, k + flat) && minimum; ++j) minimum = !(w[j] < w[k]);
       if (!minimum) continue;
-      double below = -INFINITY, above = -INFINITY;
-      for (int j = std::max(0, k - win); j < k; ++j)
-        if (w[j] == w[j]) below = std::max(below, w[j]);
-      for (int j = k + 1; j <= std::min(s.n - 1, k + win); ++j)
-        if (w[j] == w[j]) above = std::max(above, w[j]);
+      // Walk away from k on each side through the neck's plateau (widths below `need`) until the
+      // width grows to `need`: a stem or a long neck is one plateau, whatever its length. The
+      // walk fails where the section is much narrower (that slice is the neck, tested itself),
+      // where the mesh has no section, or beyond max_plateau + window.
       const double need = std::max(w[k] + o.min_growth, w[k] * o.min_ratio);
+      const auto grow = [&](int dir) -> double {
+        for (int j = k + dir, n = 1; j >= 0 && j < s.n && n <= reach; j += dir, ++n) {
+          if (!(w[j] == w[j]) || w[j] < w[k] - o.min_growth) return -INFINITY;
+          if (w[j] >= need) return w[j];
+        }
+        return -INFINITY;
+      };
+      const double below = grow(-1), above = grow(+1);
       if (!(below >= need && above >= need)) continue;
       if (best < 0 || w[k] < h.w) {
         best = d;

@@ -4,9 +4,11 @@
 // cutting plane is no constriction (section IV-D) or does not reach both contact points.
 // In: a Mesh and an axis. The mesh is sliced every `step` along the axis; per slice and per
 // closing direction (evenly over 180 degrees in the slice plane) the width is the extent of the
-// section's points along the direction. A constriction is a slice whose width is the smallest
-// within +-`flat` along the axis, at most `max_width`, and grows by at least `min_growth` (and
-// the factor `min_ratio`) within `window` both above and below. Out: per constriction the slice,
+// section's points along the direction. A constriction is a slice whose width w is the smallest
+// within +-`flat` along the axis, at most `max_width`, and grows to need = max(w + min_growth,
+// w min_ratio) both above and below: walking away from the slice, through the neck's plateau
+// (widths under need, none narrower than w - min_growth, no gap in the sections), the width
+// reaches need within max_plateau + window (a wine glass's 65 mm stem is one plateau). Out: per constriction the slice,
 // the closing direction and the two extreme section points (where the pads touch first).
 // Deterministic: slices bottom to top, directions in order; one constriction per neck and
 // direction (the middle of a flat-bottomed minimum).
@@ -25,7 +27,8 @@ struct ProfileOptions {
   double step = 1e-3;        // m between slices
   int directions = 8;        // closing directions over 180 degrees
   double flat = 3e-3;        // m: the minimum over +-flat along the axis
-  double window = 0.03;      // m: where the width must grow, above and below
+  double window = 0.03;      // m: where the width must grow, above and below...
+  double max_plateau = 0.1;  // m: ...past a plateau of at most this length
   double min_growth = 2e-3;  // m: by at least this...
   double min_ratio = 1.05;   // ...and this factor, on both sides
   double max_width = 0.15;   // m: wider necks are no use to the gripper
@@ -40,7 +43,7 @@ struct ProfileConstriction {
   Eigen::Vector3d point0 = Eigen::Vector3d::Zero();    // extreme section point along -closing
   Eigen::Vector3d point1 = Eigen::Vector3d::Zero();    // along +closing
   double width = 0.0;                                  // (point1 - point0) . closing, m
-  double below = 0.0, above = 0.0;                     // the largest widths within the window, m
+  double below = 0.0, above = 0.0;                     // the widths where it has grown to need, m
 };
 
 /// The width profile along `axis` (unit): widths[d][k] at slice k (height h0 + k step) for

@@ -650,5 +650,22 @@ TEST(Planner, CubeGetsPlanarGraspsPressedFlat) {
   }
 }
 
+// A drum 180 mm across (the stroke is 150 mm), 100 mm tall, flat ends: no valid grasp, and the
+// plan says that no part of it fits between the fingers, with its narrowest section.
+TEST(Planner, WiderThanTheStrokeSaysSo) {
+  const testing::Soup s = testing::revolution({{0.09, 0.0}, {0.09, 0.05}, {0.09, 0.1}}, 96);
+  const Mesh drum = build_mesh(s.vertices, s.triangles, "drum");
+  Planner planner;
+  PlanRequest req;
+  req.mesh = &drum;
+  req.settings = fast_settings();
+  const PlanResult r = planner.plan(req);
+  EXPECT_EQ(r.valid, 0);
+  EXPECT_NE(r.message.find("no part of the object is narrower than the gripper's 150 mm stroke (its narrowest "
+                           "section across the table normal is 180 mm, 0.5 mm up)"),
+            std::string::npos)
+      << r.message;  // the 8 directions meet the 96-gon at its corners; the first slice 0.5 mm up
+}
+
 }  // namespace
 }  // namespace quadgrasp

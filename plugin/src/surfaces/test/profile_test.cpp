@@ -65,9 +65,11 @@ void expect_waist(const std::vector<ProfileConstriction>& found, const Eigen::Is
     }
     EXPECT_NEAR((c.point1 - c.point0).dot(c.closing), c.width, 1e-12);
     EXPECT_LT((c.point0 - centre).dot(c.closing), 0.0);
-    // Growth on both sides within the 30 mm window: r(0.05) = r(0.11) = 0.0349 m.
-    EXPECT_NEAR(c.below, 2 * hourglass_r(0.05), 6e-4);
-    EXPECT_NEAR(c.above, 2 * hourglass_r(0.11), 6e-4);
+    // Grown on both sides to need = max(w + 2 mm, 1.05 w), and no wider than the body.
+    for (double grown : {c.below, c.above}) {
+      EXPECT_GE(grown, std::max(c.width + 2e-3, 1.05 * c.width));
+      EXPECT_LE(grown, std::max(c.width + 2e-3, 1.05 * c.width) + 1e-3);
+    }
   }
 }
 
@@ -106,6 +108,24 @@ TEST(Profile, NoWaistNoConstriction) {
     const Mesh m = build_mesh(s.vertices, s.triangles, "shape");
     EXPECT_TRUE(find_profile_constrictions(m, Eigen::Vector3d::UnitZ()).empty());
   }
+}
+
+TEST(Profile, LongStemIsOnePlateau) {
+  // A wine glass: foot r 35 mm (0-3 mm), stem r 3.5 mm from 8 to 75 mm, bowl r 40 mm at 120 mm.
+  const testing::Soup s = testing::revolution(
+      {{0.0, 0.0}, {0.035, 0.0}, {0.035, 0.003}, {0.0035, 0.008}, {0.0035, 0.075}, {0.040, 0.12}, {0.0, 0.12}}, 64);
+  const Mesh m = build_mesh(s.vertices, s.triangles, "glass");
+  const auto found = find_profile_constrictions(m, Eigen::Vector3d::UnitZ());
+  ASSERT_EQ(found.size(), 2u);
+  for (const ProfileConstriction& c : found) {
+    EXPECT_GT(c.height, 0.008);
+    EXPECT_LT(c.height, 0.075);
+    EXPECT_NEAR(c.width, 0.007, 2e-4);
+  }
+  // With no room for a plateau and a short window, the middle of the stem sees no growth.
+  ProfileOptions o;
+  o.max_plateau = 0;
+  EXPECT_TRUE(find_profile_constrictions(m, Eigen::Vector3d::UnitZ(), o).empty());
 }
 
 TEST(Profile, WiderThanMaxWidthIsNoConstriction) {

@@ -30,22 +30,24 @@ using namespace quadgrasp;
 namespace {
 
 const char* kUsage =
-    "usage: quadgrasp_render [MESH ...] --out DIR [options]\n"
+    "usage: quadgrasp_render [MESH|NAME ...] --out DIR [options]\n"
     "  Plan grasps for each mesh (the planner's default settings, the mesh standing at the PA10's\n"
     "  default placement, as quadgrasp_plan) and write into DIR:\n"
     "    <name>_clusters.png   faces coloured by cluster\n"
     "    <name>_<surface>.png  the best valid grasp per surface type (ellipsoid, cylinder,\n"
-    "                          hyperboloid, constriction)\n"
+    "                          hyperboloid, constriction, planar, profile)\n"
     "    <name>_sheet.png      clusters | best convex | best constriction grasp\n"
-    "  Without MESH: every bundled object (models/objects/*.ply).\n"
+    "  NAME: a bundled object (duck, real/bottle_a, ...), with its manifest's scale and up axis.\n"
+    "  Without MESH: every bundled object (models/objects/*.ply). The lift check is off.\n"
     "options:\n"
     "  --out DIR         output folder (created if missing); required\n"
-    "  --scale S|auto    scale applied to the mesh coordinates (default 1: metres; auto = the\n"
-    "                    units check's suggestion)\n"
-    "  --up x|y|z        the mesh's up axis (default z)\n"
+    "  --scale S|auto    scale applied to the mesh coordinates (default 1: metres, or the\n"
+    "                    manifest's; auto = the units check's suggestion)\n"
+    "  --up file|x|y|z   the mesh's up axis (default file: glTF is Y-up, a COLLADA file's\n"
+    "                    <up_axis>, else z; or the manifest's)\n"
     "  --level MM        clustering level of the cluster view in millimetres (default: the level\n"
     "                    of the best constriction grasp, else of the best convex grasp, else the\n"
-    "                    coarsest planner level)\n"
+    "                    coarsest planner level; planar and profile grasps have none)\n"
     "  --size WxH        size of the single pictures' 3-D view (default 640x480)\n"
     "  --panel WxH       size of each contact-sheet panel's 3-D view (default 320x240)\n"
     "  --sheet-only      write only <name>_sheet.png\n"
@@ -89,9 +91,9 @@ std::string level_text(double level_m) {
 int main(int argc, char** argv) {
   std::vector<std::string> inputs;
   std::string out_dir, models_dir, gripper_path;
-  double scale = 1.0, level_mm = 0.0;
-  bool scale_auto = false, quiet = false, sheet_only = false;
-  char up = 'z';
+  double level_mm = 0.0;
+  bool quiet = false, sheet_only = false;
+  tools::ObjectOptions object_options;  // given on the command line, else a manifest's, else metres, z up
   RenderOptions single, panel;
   panel.width = 320;
   panel.height = 240;
@@ -110,15 +112,19 @@ int main(int argc, char** argv) {
     } else if (a == "--scale") {
       const std::string v = value(a);
       if (v == "auto") {
-        scale_auto = true;
+        object_options.scale_auto = true;
+        object_options.scale.reset();
       } else {
-        scale = parse_number(a, v);
+        const double scale = parse_number(a, v);
         if (!(scale > 0)) fail("--scale must be positive or 'auto', got '" + v + "'");
+        object_options.scale = scale;
+        object_options.scale_auto = false;
       }
     } else if (a == "--up") {
       const std::string v = value(a);
-      if (v != "x" && v != "y" && v != "z") fail("--up must be x, y or z, got '" + v + "'");
-      up = v[0];
+      if (v != "x" && v != "y" && v != "z" && v != "file")
+        fail("--up must be x, y or z, got '" + v + "' (or file: the axis the file declares)");
+      object_options.up = parse_up_axis(v);
     } else if (a == "--level") {
       level_mm = parse_number(a, value(a));
       if (!(level_mm > 0)) fail("--level must be positive (millimetres), got '" + std::string(argv[i]) + "'");
@@ -157,10 +163,19 @@ int main(int argc, char** argv) {
     if (inputs.empty()) fail("no meshes given and none found in " + dir.string());
     std::sort(inputs.begin(), inputs.end());
   }
+  // Every input resolved before anything is drawn: a file, or a bundled name (duck,
+  // real/bottle_a) with its manifest's scale and up axis.
+  std::vector<tools::ObjectInput> objects;
+  object_options.mass_kg = 0.0;  // the pictures show the grasps without the lift check
   for (const std::string& p : inputs) {
     std::error_code ec;
-    if (!fs::exists(p, ec)) fail(p + ": no such file");
     if (fs::is_directory(p, ec)) fail(p + ": is a directory, not a mesh file");
+    try {
+      objects.push_back(tools::resolve_object(p, models_dir, object_options));
+    } catch (const std::exception& e) {
+      fail(e.what());
+    }
+    if (!fs::exists(objects.back().path, ec)) fail(p + ": no such file");
   }
   {
     std::error_code ec;
@@ -172,18 +187,14 @@ int main(int argc, char** argv) {
   Renderer big(single), small(panel);
   int status = 0;
   std::vector<double> render_ms, sheet_ms;
-  for (const std::string& path : inputs) {
-    const std::string name = fs::path(path).stem().string();
+  for (tools::ObjectInput& in : objects) {
+    // A bundled real object is named after its manifest entry (real/bottle_a -> bottle_a).
+    const std::string name = fs::path(in.name).filename().string();
     Mesh mesh;
     try {
-      tools::ObjectOptions oo;  // this tool's own defaults: metres, z up, as given
-      if (!scale_auto) oo.scale = scale;
-      oo.scale_auto = scale_auto;
-      oo.up = parse_up_axis(std::string(1, up));
-      oo.mass_kg = 0.0;
-      tools::ObjectInput in = tools::resolve_object(path, models_dir, oo);
       mesh = tools::load_object(in);
-      if (scale_auto && !quiet) std::cout << name << ": " << in.notes.front() << "\n";
+      if (!quiet)
+        for (const std::string& n : in.notes) std::cout << name << ": " << n << "\n";
     } catch (const std::exception& e) {
       std::cerr << "quadgrasp_render: " << e.what() << "\n";
       status = 2;
@@ -197,7 +208,10 @@ int main(int argc, char** argv) {
       const PlanCandidate* cv = best_convex(r);
       const PlanCandidate* cc = best_constriction(r);
       double level = level_mm > 0 ? level_mm / 1e3 : 0.0;
-      if (level == 0) level = cc ? cc->level : cv ? cv->level : *std::max_element(r.error_levels.begin(), r.error_levels.end());
+      // Planar pairs and width-profile constrictions come from the mesh, not a clustering level
+      // (level 0): then the other kind's level, else the coarsest planner level.
+      if (level == 0) level = cc && cc->level > 0 ? cc->level : cv && cv->level > 0 ? cv->level : 0.0;
+      if (level == 0) level = *std::max_element(r.error_levels.begin(), r.error_levels.end());
       // The planner caches its merge tree privately; the same deterministic tree again.
       const MergeTree tree = build_merge_tree(mesh);
       const Cut cut = tree.cut_at_level(level);
@@ -232,7 +246,7 @@ int main(int argc, char** argv) {
         std::cout << "\n";
       }
     } catch (const std::exception& e) {
-      std::cerr << "quadgrasp_render: " << path << ": " << e.what() << "\n";
+      std::cerr << "quadgrasp_render: " << in.path << ": " << e.what() << "\n";
       if (status == 0) status = 1;
     }
   }

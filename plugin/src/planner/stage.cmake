@@ -14,6 +14,12 @@ add_test(NAME plan_models
 set_tests_properties(plan_models PROPERTIES
   ENVIRONMENT "PYTHONDONTWRITEBYTECODE=1;QG_SOURCE_DIR=${PROJECT_SOURCE_DIR};QG_PLAN=$<TARGET_FILE:quadgrasp_plan>"
   TIMEOUT 600)
+# The planner on the real-object suite (models/real, 27 third-party meshes) as a user plans it.
+add_test(NAME plan_real_objects
+  COMMAND ${QG_PYTHON} -m pytest -q -p no:cacheprovider "${PROJECT_SOURCE_DIR}/tests/python/test_real_objects.py")
+set_tests_properties(plan_real_objects PROPERTIES
+  ENVIRONMENT "PYTHONDONTWRITEBYTECODE=1;QG_SOURCE_DIR=${PROJECT_SOURCE_DIR};QG_PLAN=$<TARGET_FILE:quadgrasp_plan>"
+  TIMEOUT 900)
 # The tools sit together in build/plugin/tools/.
 set_target_properties(quadgrasp_plan PROPERTIES RUNTIME_OUTPUT_DIRECTORY ${PROJECT_BINARY_DIR}/plugin/tools)
 

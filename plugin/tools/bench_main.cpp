@@ -2,7 +2,8 @@
 // Prints one table and, with --json PATH, writes the figures as one JSON object (scripts/bench
 // merges them into an existing file so later stages can add theirs). Medians of 5 runs, one
 // thread (the planner's whole plans: its default threads, and serial, threads = 1, as the
-// baseline of the same run; bench_plan.cpp).
+// baseline of the same run, and the paper's fixed patterns against the default grasp search;
+// then the third-party suite models/real: bench_plan.cpp).
 //   cluster_s.{1000,10000,100000}   worst over the bench meshes, seconds (build of the merge tree
 //                                    plus the cut at 10 mm)
 //   cluster_s_by_mesh.<mesh>.<n>    per mesh
@@ -11,6 +12,11 @@
 //   cluster_baselines               the same clustering at 1k and 10k (a) with the full eigen-
 //                                    solver for every candidate, (b) in strict cost order (no tie
 //                                    rules: tie_floor = tie_band = 0)
+//   plan_s, plan_cached_ms, plan_serial_s, plan_serial_cached_ms, plan_serial_ratio, plan_paper_s,
+//   plan_search_paper_ratio, plan_candidates, stability_us, handfit_ms, plan_threads,
+//   plan_triangles, plan_runs        the planner on the nine bundled objects (bench_plan.cpp)
+//   real_plan_s, real_plan_paper_s   the planner on models/real (all objects, runs each; --quick:
+//                                    four, one run each; --no-real skips it)
 #include "clustering/cluster.hpp"
 #include "bench_plan.hpp"
 #include "bench_render.hpp"
@@ -82,7 +88,7 @@ int main(int argc, char** argv) {
   std::string json_path;
   int runs = 5;
   bool baseline = true;
-  bool plan = true, quick = false;
+  bool plan = true, quick = false, real = true;
   std::vector<int> sizes = {1000, 10000, 100000};
   for (int i = 1; i < argc; ++i) {
     const std::string a = argv[i];
@@ -90,9 +96,11 @@ int main(int argc, char** argv) {
     else if (a == "--runs" && i + 1 < argc) runs = std::max(1, std::atoi(argv[++i]));
     else if (a == "--quick") { sizes = {1000, 10000}; runs = 3; quick = true; }
     else if (a == "--no-plan") plan = false;
+    else if (a == "--no-real") real = false;
     else if (a == "--no-baseline") baseline = false;
     else if (a == "-h" || a == "--help") {
-      std::cout << "usage: quadgrasp_bench [--json PATH] [--runs N] [--quick] [--no-baseline] [--no-plan]\n";
+      std::cout << "usage: quadgrasp_bench [--json PATH] [--runs N] [--quick] [--no-baseline] [--no-plan] "
+                   "[--no-real]\n";
       return 0;
     } else {
       std::cerr << "quadgrasp_bench: unknown argument '" << a << "' (try --help)\n";
@@ -160,8 +168,14 @@ int main(int argc, char** argv) {
     }
   }
   if (peak_worst > 0) std::printf("\ncluster_peak_mb (100k, worst mesh): %.0f\n", peak_worst);
-  Json planner_keys;
-  if (plan) planner_keys = tools::bench_planner(QG_MODELS_DIR, runs, quick);
+  Json planner_keys = Json::object();
+  try {
+    if (plan) planner_keys.merge(tools::bench_planner(QG_MODELS_DIR, runs, quick));
+    if (plan && real) planner_keys.merge(tools::bench_real(QG_MODELS_DIR, quick ? 1 : runs, quick));
+  } catch (const std::exception& e) {
+    std::cerr << "quadgrasp_bench: " << e.what() << "\n";
+    return 1;
+  }
   const Json render_keys = tools::bench_render(QG_MODELS_DIR, runs, quick);
   if (!json_path.empty()) {
     // This program writes its own keys only; scripts/bench merges them into an existing file so

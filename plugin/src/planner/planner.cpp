@@ -856,8 +856,14 @@ PlanResult Planner::plan(const PlanRequest& request) {
   const auto fit_and_evaluate = [&](Item& it) -> std::optional<Exclusion> {
     PlanCandidate& pc = it.pc;
     HandFitObject hobj;
-    hobj.press = [&](const PadFrame& f) { return press_with(it, f, fit_opts); };
-    hobj.normal = [&](const Eigen::Vector3d& p) { return Eigen::Vector3d(quadric_at(it, p).gradient(p).normalized()); };
+    // A width-profile constriction is pressed on the mesh itself: its local fits only seed the
+    // search (a short neck between a cap and a shoulder is no quadric a pad's size across).
+    const bool on_mesh = pc.surface == GraspSurface::kProfile;
+    hobj.press = [&](const PadFrame& f) {
+      return on_mesh ? contact_from_mesh(mesh, f, pad, fit_opts) : press_with(it, f, fit_opts);
+    };
+    if (!on_mesh)
+      hobj.normal = [&](const Eigen::Vector3d& p) { return Eigen::Vector3d(quadric_at(it, p).gradient(p).normalized()); };
     hobj.clearance = [&](const Eigen::Isometry3d& X, double opening) {
       const CollisionResult r = obj->scene->check(G, X, opening, none, creq);
       double cl = r.clearance_m;
@@ -897,7 +903,8 @@ PlanResult Planner::plan(const PlanRequest& request) {
       const PadFrame f = pad_frame(pc.X_OG, pc.opening, i);
       // A planar pair's final contact is the mesh's own: the flat face as it is under the pad
       // (its planes' patches are only bounded by the overlap's rectangle).
-      PadContact pcon = S.stress_method == StressMethod::kNumericMesh || pc.surface == GraspSurface::kPlanar
+      PadContact pcon = S.stress_method == StressMethod::kNumericMesh || pc.surface == GraspSurface::kPlanar ||
+                                on_mesh
                             ? contact_from_mesh(mesh, f, pad, co)
                             : press_with(it, f, co);
       if (pcon.status != ContactStatus::kOk) {

@@ -514,10 +514,12 @@ TEST(Planner, SurfacePatchesReproduceThePadContacts) {
     ASSERT_EQ(c.surface_patches.size(), two ? 2u : 1u) << "#" << c.id;
     ++checked[two];
     for (int i = 0; i < 2; ++i) {
-      // A planar pair's pads press on the mesh itself (its planes bound only the hand fit).
+      // A planar pair's and a width-profile constriction's pads press on the mesh itself (the
+      // planes bound only the hand fit; the profile's local fits only seed it).
       const PadFrame f = pad_frame(c.X_OG, c.opening, i);
-      const PadContact p = c.surface == GraspSurface::kPlanar ? contact_from_mesh(mesh, f, pad, co)
-                                                              : contact_from_patches(c.surface_patches, f, pad, co);
+      const bool on_mesh = c.surface == GraspSurface::kPlanar || c.surface == GraspSurface::kProfile;
+      const PadContact p = on_mesh ? contact_from_mesh(mesh, f, pad, co)
+                                   : contact_from_patches(c.surface_patches, f, pad, co);
       ASSERT_EQ(p.status, ContactStatus::kOk) << "#" << c.id << " pad " << i;
       EXPECT_EQ(p.e_n, c.pads[i].e_n) << "#" << c.id << " pad " << i;
       EXPECT_EQ(p.area, c.pads[i].area) << "#" << c.id << " pad " << i;

@@ -156,14 +156,19 @@ def main():
         "  two flanks (CC2) and reach e_n 8.5-9.7 mm (the duck's hyperboloid); a shallow waist gives",
         "  one region (CC1) and e_n 7.4-7.6 mm, about what a convex body's near-full-pad contact gives",
         "  (7-8.5 mm, up to 6 cm2): the pad's size caps e_n, so on the bottles the two kinds are close",
-        "  and the ranking goes either way (PET bottle 2: first with the paper's patterns, 7th with",
-        "  the search, whose approaches about the closing axis find convex grasps with larger pads).",
-        "- The width profile's CC2 grasps on the salt shaker's and the squeeze bottle's waists press",
-        "  on two flanks about 30 mm apart with small contacts (0.4-0.5 cm2 per pad) and reach e_n",
-        "  15 mm, the largest of any grasp, which puts them first; their lift margins are small",
-        "  (1.2-2.5 at the planned 2 mm press). Whether such a grasp holds as well as its index says",
-        "  is for the simulator (the tokkuri's profile neck grasp sustains 0.084 of a planned",
-        "  0.134 N m in sim/test/paper_test.cpp's setting; ranking by what holds is a later issue).",
+        "  and the ranking goes either way.",
+        "- The width profile's CC2 grasps press on two flanks of a waist with small contacts at the",
+        "  pads' ends and reach e_n near 15 mm, the largest of any grasp, which puts them first: "
+        + ", ".join(f"{o['name']} ({o['best_constriction']['pads'][0]['area_m2'] * 1e4:.2f} cm2 per pad, e_n "
+                    f"{o['best_constriction']['pads'][0]['e_n_m'] * 1e3:.1f} mm, lift margin "
+                    f"{o['best_constriction']['lift_margin']:.1f})" for o in doc
+                    if o["best_constriction"] and o["best_constriction"]["surface"] == "profile"
+                    and o["best_constriction"]["pads"][0]["e_n_m"] > 0.012) + ".",
+        "  All of them hold in the simulator (`quadgrasp_sim_trial NAME --candidate best-constriction`,",
+        "  the planned press, torque ramp; 2026-12-24), sustaining against the planned",
+        "  mu F sum(e_n): PET bottle 2 0.028 of 0.054 N m, salt shaker 0.060 of 0.039, squeeze bottle",
+        "  0.043 of 0.056, the tokkuri's (CC2 neck, e_n 4.6 mm per pad) 0.052 of 0.046: the index's",
+        "  promise is kept within a factor of two either way; ranking by what holds is a later issue.",
         "- PET bottle 1's constriction is the short neck under the cap ring (the manifest notes it",
         "  is too short for a finger): with the paper's patterns no valid constriction grasp; the",
         "  width profile finds it, with small contacts and lower e_n, ranked far down.",

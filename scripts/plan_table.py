@@ -167,7 +167,7 @@ def main():
         "  All of them hold in the simulator (`quadgrasp_sim_trial NAME --candidate best-constriction`,",
         "  the planned press, torque ramp; 2026-12-24), sustaining against the planned",
         "  mu F sum(e_n): PET bottle 2 0.028 of 0.054 N m, salt shaker 0.060 of 0.039, squeeze bottle",
-        "  0.043 of 0.056, the tokkuri's (CC2 neck, e_n 4.6 mm per pad) 0.052 of 0.046: the index's",
+        "  0.043 of 0.056, the tokkuri's (CC2 neck, e_n 9.2 mm per pad) 0.052 of 0.046: the index's",
         "  promise is kept within a factor of two either way; ranking by what holds is a later issue.",
         "- PET bottle 1's constriction is the short neck under the cap ring (the manifest notes it",
         "  is too short for a finger): with the paper's patterns no valid constriction grasp; the",

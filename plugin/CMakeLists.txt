@@ -1,6 +1,7 @@
 # libquadgrasp: the planner library, one stage per folder under src/ (DESIGN.md section 3).
 add_library(quadgrasp SHARED
   src/mesh/mesh.cpp
+  src/mesh/properties.cpp
   src/quadric/moments.cpp
   src/quadric/fit.cpp
   src/quadric/classify.cpp
@@ -27,6 +28,7 @@ function(qg_unit_test name src)
 endfunction()
 
 qg_unit_test(mesh_test src/mesh/test/mesh_test.cpp)
+qg_unit_test(mesh_properties_test src/mesh/test/properties_test.cpp)
 qg_unit_test(fit_test src/quadric/test/fit_test.cpp)
 qg_unit_test(classify_test src/quadric/test/classify_test.cpp)
 qg_unit_test(cluster_test src/clustering/test/cluster_test.cpp)

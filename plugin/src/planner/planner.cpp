@@ -132,50 +132,6 @@ int planner_threads(int setting) {
   return static_cast<int>(std::clamp(std::thread::hardware_concurrency(), 1u, 8u));
 }
 
-std::string mesh_hash(const Mesh& mesh) {
-  // FNV-1a 64 over the vertex coordinates and the triangle indices.
-  std::uint64_t h = 1469598103934665603ull;
-  auto feed = [&h](const void* data, std::size_t n) {
-    const auto* p = static_cast<const unsigned char*>(data);
-    for (std::size_t i = 0; i < n; ++i) {
-      h ^= p[i];
-      h *= 1099511628211ull;
-    }
-  };
-  const std::uint64_t nv = mesh.vertices.size(), nt = mesh.triangles.size();
-  feed(&nv, sizeof nv);
-  feed(&nt, sizeof nt);
-  for (const auto& v : mesh.vertices) feed(v.data(), 3 * sizeof(double));
-  for (const auto& t : mesh.triangles) feed(t.data(), 3 * sizeof(int));
-  char buf[17];
-  std::snprintf(buf, sizeof buf, "%016llx", static_cast<unsigned long long>(h));
-  return buf;
-}
-
-Eigen::Vector3d center_of_mass(const Mesh& mesh, bool* solid) {
-  double vol = 0;
-  Eigen::Vector3d m = Eigen::Vector3d::Zero();
-  for (const auto& t : mesh.triangles) {
-    const Eigen::Vector3d &a = mesh.vertices[t[0]], &b = mesh.vertices[t[1]], &c = mesh.vertices[t[2]];
-    const double v = a.dot(b.cross(c)) / 6.0;
-    vol += v;
-    m += v * (a + b + c) / 4.0;
-  }
-  const double area = mesh.total_area();
-  const double scale = std::pow(std::max(area, 1e-300), 1.5);
-  if (mesh.report.closed() && vol > 1e-6 * scale) {
-    if (solid) *solid = true;
-    return m / vol;
-  }
-  if (solid) *solid = false;
-  Eigen::Vector3d c = Eigen::Vector3d::Zero();
-  for (std::size_t f = 0; f < mesh.triangles.size(); ++f) {
-    const auto& t = mesh.triangles[f];
-    c += mesh.face_areas[f] * (mesh.vertices[t[0]] + mesh.vertices[t[1]] + mesh.vertices[t[2]]) / 3.0;
-  }
-  return area > 0 ? Eigen::Vector3d(c / area) : Eigen::Vector3d::Zero();
-}
-
 namespace {
 
 // Everything per mesh that does not depend on the settings: the merge tree (the expensive

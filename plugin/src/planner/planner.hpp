@@ -19,6 +19,7 @@
 #include "contact/contact.hpp"
 #include "gripper/gripper.hpp"
 #include "mesh/mesh.hpp"
+#include "mesh/properties.hpp"  // mesh_hash, center_of_mass (the cache key, the index's centre)
 #include "reach/pa10.hpp"
 
 #include <Eigen/Geometry>
@@ -208,12 +209,6 @@ struct PlanResult {
 /// The threads a plan runs its candidates on for a PlannerSettings::threads value (0: one per
 /// core, at most 8; else the value).
 int planner_threads(int setting);
-
-/// Content hash of a mesh (vertices and triangles), hex.
-std::string mesh_hash(const Mesh& mesh);
-/// Centre of mass of a closed mesh as a solid of uniform density (divergence theorem); for an
-/// open or inside-out mesh the area centroid of its surface. `solid` tells which.
-Eigen::Vector3d center_of_mass(const Mesh& mesh, bool* solid = nullptr);
 
 /// Plans grasps; keeps the clustering (merge tree and collision scene) per mesh hash.
 /// Thread-compatible: one plan at a time per Planner (a plan starts its own worker threads,

@@ -2,6 +2,7 @@
 
 #include "clustering/cluster.hpp"
 #include "gripper/gripper.hpp"
+#include "mesh/properties.hpp"
 #include "render/render.hpp"
 #include "service/snapshot_render.hpp"
 
@@ -65,15 +66,6 @@ double units_factor(int8_t units) {
     case quadgrasp::object_load::UNITS_INCH: return 0.0254;
     default: return 0.0;
   }
-}
-
-/// Signed volume of a closed mesh (divergence theorem); 0 when open.
-double mesh_volume(const Mesh& m) {
-  if (!m.report.closed()) return 0.0;
-  double v = 0.0;
-  for (const auto& t : m.triangles)
-    v += m.vertices[t[0]].dot(m.vertices[t[1]].cross(m.vertices[t[2]])) / 6.0;
-  return std::abs(v);
 }
 
 void quaternion_of(const Eigen::Matrix3d& R, double q[4]) {

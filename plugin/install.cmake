@@ -27,7 +27,8 @@ install(TARGETS quadgrasp_planner RUNTIME DESTINATION ${CMAKE_INSTALL_BINDIR})
 # headers are <quadgrasp/TYPE.hpp>, and <qgbus.hpp>. The test-only shapes are not installed.
 install(DIRECTORY ${CMAKE_CURRENT_SOURCE_DIR}/src/ DESTINATION ${CMAKE_INSTALL_INCLUDEDIR}/quadgrasp
   FILES_MATCHING PATTERN "*.hpp" PATTERN "*.inc"
-  PATTERN "test" EXCLUDE PATTERN "testing" EXCLUDE PATTERN "image_ops.hpp" EXCLUDE)
+  PATTERN "test" EXCLUDE PATTERN "testing" EXCLUDE PATTERN "image_ops.hpp" EXCLUDE
+  PATTERN "phases.hpp" EXCLUDE)
 install(FILES ${CMAKE_CURRENT_SOURCE_DIR}/include/quadgrasp/plugin.h
   DESTINATION ${CMAKE_INSTALL_INCLUDEDIR}/quadgrasp)
 install(DIRECTORY ${QG_LCMTYPES_CPP_DIR}/quadgrasp/ DESTINATION ${CMAKE_INSTALL_INCLUDEDIR}/quadgrasp

@@ -1,6 +1,9 @@
 # Stage 10: the planner (PlanRequest -> PlanResult), clustering cached per mesh hash.
-target_sources(quadgrasp PRIVATE ${CMAKE_CURRENT_SOURCE_DIR}/src/planner/planner.cpp)
+target_sources(quadgrasp PRIVATE ${CMAKE_CURRENT_SOURCE_DIR}/src/planner/planner.cpp
+  ${CMAKE_CURRENT_SOURCE_DIR}/src/planner/phases.cpp)
 qg_unit_test(planner_test src/planner/test/planner_test.cpp)
+# The phases of Planner::plan on their own (planner/phases.hpp, private: not installed).
+qg_unit_test(planner_phases_test src/planner/test/phases_test.cpp)
 
 add_executable(quadgrasp_plan ${CMAKE_CURRENT_SOURCE_DIR}/tools/plan_main.cpp ${CMAKE_CURRENT_SOURCE_DIR}/tools/json.cpp)
 find_package(nlohmann_json 3.2 REQUIRED)  # the bundled objects' manifest (their masses)

@@ -255,7 +255,7 @@ def cmd_plan(args, raw_argv):
                 print(f"{name}: --units auto chose scale {st.scale:g}"
                       + (" (guessed from the size)" if guessed else " (the size looks like metres)"))
             print(f"{name}: {st.message}")
-            plan = c.plan(name, settings(), timeout=180)
+            plan = c.plan(name, settings(candidates=1 if args.candidates == "paper" else 0), timeout=180)
             print(f"{name}: {st.num_triangles} triangles, {plan.num_generated} candidates generated, "
                   f"{plan.num_valid} valid ({plan.message})")
             print(f"{'rank':>4} {'id':>5} {'surface':<12} {'index mm':>9} {'area cm2':>15} {'e_n mm':>13} "
@@ -461,6 +461,9 @@ def build_parser():
     p.add_argument("--up", default=None, choices=["file", "x", "y", "z"],
                    help="the mesh's up axis, turned to z (default file: glTF is Y-up, a COLLADA file's "
                    "<up_axis>, other formats z)")
+    p.add_argument("--candidates", default="search", choices=["search", "paper"],
+                   help="the grasp search (default: approaches about each closing axis, grasp points along "
+                   "the surfaces, planar pairs, width-profile constrictions) or the paper's fixed patterns")
     p.add_argument("--top", type=int, default=15)
     p.add_argument("--out", default=".")
     bus_opts(p)

@@ -10,6 +10,7 @@ command runs trial scripts with its own planner and simulator on the private bus
 """
 import json
 import os
+import re
 import signal
 import subprocess
 import sys
@@ -411,6 +412,12 @@ def test_plan_takes_bundled_names_with_their_manifests(tmp_path):
     assert "real_medicoscopia_bottle: scale 0.01, up y from models/real/manifest.json" in r.stdout, r.stdout
     assert "mass 0.08 kg from the manifest" in r.stdout and "y up (given) turned to z, stood on z = 0" in r.stdout
     assert os.path.exists(tmp_path / "real_medicoscopia_bottle_sheet.png")
+    # --candidates paper: the paper's fixed patterns only, fewer candidates than the search's.
+    generated = lambda out: int(re.search(r"(\d+) candidates generated", out).group(1))
+    paper = quadgrasp("plan", "real/medicoscopia_bottle", "--candidates", "paper", "--top", "1", "--out",
+                      str(tmp_path))
+    assert paper.returncode == 0, paper.stderr
+    assert 0 < generated(paper.stdout) < generated(r.stdout), (paper.stdout, r.stdout)
     copy = tmp_path / "bottle_cm.obj"
     with open(os.path.join(REPO, "models", "real", "medicoscopia_bottle.obj"), "rb") as f:
         copy.write_bytes(f.read())

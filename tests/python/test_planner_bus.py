@@ -24,7 +24,7 @@ import quadgrasp  # noqa: E402
 import qgbus  # noqa: E402
 import bus_procs  # noqa: E402
 from bus_procs import planner_exe  # noqa: E402
-from qgorch.client import BusError, BusTimeout, PlannerClient, settings  # noqa: E402
+from qgorch.client import BusError, BusTimeout, PlannerClient, ResponderLost, settings  # noqa: E402
 
 MODELS = os.path.join(REPO, "models")
 S = quadgrasp.status
@@ -378,12 +378,11 @@ def test_kill9_during_plan_then_restart(tmp_path):
             result = {}
 
             def ask():
-                t0 = time.monotonic()
                 try:
-                    result["reply"] = c.plan("squeeze", no_cache=True, timeout=3.0, request_id=rid)
+                    # A generous wait: only the heartbeat watch can end it this early.
+                    result["reply"] = c.plan("squeeze", no_cache=True, timeout=60.0, request_id=rid)
                 except BusTimeout as e:
                     result["timeout"] = e
-                result["elapsed"] = time.monotonic() - t0
 
             th = threading.Thread(target=ask)
             th.start()
@@ -398,10 +397,12 @@ def test_kill9_during_plan_then_restart(tmp_path):
                 pytest.fail("the planner never reported being busy with the plan")
             d.proc.send_signal(signal.SIGKILL)
             d.proc.wait(5)
-            th.join(10)
+            th.join(30)
             assert not th.is_alive(), "the client hung"
-            assert "timeout" in result, f"expected a timeout, got {result}"
-            assert result["elapsed"] < 5
+            # The mechanism, not a clock: the client gave up because the planner's heartbeats
+            # stopped (ResponderLost), long before its 60 s wait ran out.
+            assert isinstance(result.get("timeout"), ResponderLost), f"expected the planner lost, got {result}"
+            assert iid in str(result["timeout"]) and "sent no heartbeat" in str(result["timeout"])
 
             d = Daemon(iid, "--heartbeat-period", "0.05")
             c.wait_for_planner(timeout=15, instance_id=iid)

@@ -547,8 +547,9 @@ def test_kill9_during_trial_then_restart(planned):
             lost = time.monotonic()
             assert killed, f"the sim was never killed (raised after {lost - t0:.1f} s)"
             assert isinstance(e.value, BusTimeout)
-            assert lost - killed[0] < 5, f"ExecutorLost {lost - killed[0]:.1f} s after the kill"
-            assert iid in str(e.value)
+            # The mechanism, not a clock: the heartbeat watch fired (ExecutorLost, saying so), not
+            # the 60 s timeout.
+            assert iid in str(e.value) and "went silent" in str(e.value) and "no heartbeat" in str(e.value)
             d.proc.wait(5)
 
             d = Sim(iid)

@@ -49,13 +49,10 @@ target_compile_options(quadgrasp_render PRIVATE ${QG_WARNINGS})
 target_compile_definitions(quadgrasp_render PRIVATE QG_MODELS_DIR="${PROJECT_SOURCE_DIR}/models")
 set_target_properties(quadgrasp_render PROPERTIES RUNTIME_OUTPUT_DIRECTORY ${PROJECT_BINARY_DIR}/plugin/tools)
 
-# The command line: a missing file is refused with its message; one bundled object is drawn.
-add_test(NAME render_cli_missing_file
-  COMMAND quadgrasp_render ${PROJECT_BINARY_DIR}/no_such_mesh.ply --out ${PROJECT_BINARY_DIR}/render_cli)
-set_tests_properties(render_cli_missing_file PROPERTIES
-  PASS_REGULAR_EXPRESSION "quadgrasp_render: .*no_such_mesh.ply: no such file")
-add_test(NAME render_cli_salt_shaker
-  COMMAND quadgrasp_render ${PROJECT_SOURCE_DIR}/models/objects/salt_shaker.ply --sheet-only
-          --out ${PROJECT_BINARY_DIR}/render_cli)
-set_tests_properties(render_cli_salt_shaker PROPERTIES
-  PASS_REGULAR_EXPRESSION "salt_shaker: .*wrote salt_shaker_sheet.png" TIMEOUT 120)
+# The command line, exit codes and files checked: a missing file and an unknown name refused
+# with exit 2; a contact sheet by file and by bundled name, a real PNG of the sheet's size.
+add_test(NAME render_cli
+  COMMAND ${QG_PYTHON} -m pytest -q -p no:cacheprovider "${PROJECT_SOURCE_DIR}/tests/python/test_render_cli.py")
+set_tests_properties(render_cli PROPERTIES
+  ENVIRONMENT "PYTHONDONTWRITEBYTECODE=1;QG_SOURCE_DIR=${PROJECT_SOURCE_DIR};QG_RENDER=$<TARGET_FILE:quadgrasp_render>"
+  TIMEOUT 300)

@@ -69,10 +69,12 @@ def test_units_check_and_scale_auto(tmp_path):
     (o,) = json.loads(r.stdout)["objects"]
     assert o["scale"] == 1 and any("suggested scale 0.01" in w for w in o["warnings"])
     r = run(real, "--level", "1", "--scale", "auto", "--json", "-", "-q")
+    assert r.returncode == 0, r.stderr
     (o,) = json.loads(r.stdout)["objects"]
     assert o["scale"] == 0.01 and not any("suggested scale" in w for w in o["warnings"])
     assert "--scale auto chose 0.01 (the units check's suggestion)" in o["notes"], o["notes"]
     r = run(real, "--level", "1", "--scale", "auto")  # the table run prints the chosen scale
+    assert r.returncode == 0, r.stderr
     assert "medicoscopia_bottle: --scale auto chose 0.01" in r.stdout, r.stdout
 
 

@@ -419,7 +419,11 @@ def test_empty_run_renders(tmp_path):
     # empty files, as a run stopped before its first trial leaves them
     open(os.path.join(empty, "plans.jsonl"), "w").close()
     open(os.path.join(empty, "results.jsonl"), "w").close()
+    os.remove(os.path.join(empty, "report.html"))
     report.write_report(empty)
+    text, _ = read_page(empty)
+    assert "no trials" in text
+    assert "(no trials)" in report.summary_table(report.load_run(empty))
 
 
 def test_one_trial_run(tmp_path):

@@ -176,6 +176,7 @@ def shard(names):
         return names
     i, n = (int(x) for x in spec.split("/"))
     assert 0 <= i < n, f"QG_HULL_SHARD={spec!r}: need i/n with 0 <= i < n"
+    assert names[i::n], f"QG_HULL_SHARD={spec!r} selects no case of {len(names)}"
     return names[i::n]
 
 

@@ -327,8 +327,8 @@ TEST(Render, CameraTurnsAwayFromAWallThatHidesThePads) {
   const Mesh ball = make_mesh(testing::sphere(0.03, 2000), "sphere");
   Renderer r(RenderOptions{320, 240});
   const Camera cam = r.choose_candidate_view(ball, c, g);
-  EXPECT_NEAR(cam.elevation_deg(), 15.0, 15.01);  // one of the 15-deg steps from 0 to 30
-  EXPECT_GT(cam.elevation_deg(), 0.0);
+  // The 15-deg steps from 0 to 30 see the ball equally well: the preference for 20 deg picks 15.
+  EXPECT_NEAR(cam.elevation_deg(), 15.0, 1e-6);
 }
 
 TEST(Render, ContactSheetSaysWhenAKindHasNoValidGrasp) {

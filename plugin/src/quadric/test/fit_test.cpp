@@ -130,28 +130,67 @@ TEST(MomentsTest, TriangleMomentsAreExact) {
   EXPECT_EQ(m.m[moment_index(0, 0, 2)], 0.0);
 }
 
+// The moments of a triangle about any point p by another quadrature than the library's: the
+// Duffy map (u, v) -> a + u (b - a) + u v (c - b) of the unit square onto the triangle (Jacobian
+// 2 A u) with 5-point Gauss-Legendre in u and v, exact for the integrand's degree (<= 5 in u,
+// <= 4 in v).
+std::array<double, kNumMoments> duffy_moments(const Vector3d& a, const Vector3d& b, const Vector3d& c,
+                                              const Vector3d& p) {
+  static const double x[5] = {-0.9061798459386640, -0.5384693101056831, 0.0, 0.5384693101056831,
+                              0.9061798459386640};
+  static const double w[5] = {0.2369268850561891, 0.4786286704993665, 0.5688888888888889, 0.4786286704993665,
+                              0.2369268850561891};
+  const double twice_area = (b - a).cross(c - a).norm();
+  std::array<double, kNumMoments> m{};
+  for (int i = 0; i < 5; ++i)
+    for (int j = 0; j < 5; ++j) {
+      const double u = 0.5 * (x[i] + 1), v = 0.5 * (x[j] + 1), wt = 0.25 * w[i] * w[j] * twice_area * u;
+      const Vector3d q = a + u * (b - a) + u * v * (c - b) - p;
+      for (int ea = 0; ea <= 4; ++ea)
+        for (int eb = 0; ea + eb <= 4; ++eb)
+          for (int ec = 0; ea + eb + ec <= 4; ++ec)
+            m[moment_index(ea, eb, ec)] += wt * std::pow(q.x(), ea) * std::pow(q.y(), eb) * std::pow(q.z(), ec);
+    }
+  return m;
+}
+
 TEST(MomentsTest, MergeIsAdditiveAndShiftInvariant) {
+  // 50 triangles merged left to right and as a pairwise tree, then shifted to another point:
+  // both equal the sum of each triangle's moments about that point integrated directly (a
+  // different quadrature, about the new point: no shift involved).
   std::mt19937_64 rng(7);
-  Moments sum, whole;
+  Moments sum;
   bool first = true;
   std::vector<Moments> parts;
+  const Vector3d p(0.3, -0.2, 0.1);
+  std::array<double, kNumMoments> direct{};
   for (int i = 0; i < 50; ++i) {
     Vector3d a(uniform(rng, -1, 1), uniform(rng, -1, 1), uniform(rng, -1, 1));
-    Moments t = Moments::triangle(a, a + Vector3d(0.1, 0, 0.02), a + Vector3d(0, 0.1, 0.05));
+    const Vector3d b = a + Vector3d(0.1, 0, 0.02), c = a + Vector3d(0, 0.1, 0.05);
+    Moments t = Moments::triangle(a, b, c);
     parts.push_back(t);
     sum = first ? t : merge(sum, t);
     first = false;
+    const auto d = duffy_moments(a, b, c, p);
+    for (int k = 0; k < kNumMoments; ++k) direct[k] += d[k];
   }
-  // Merge in another order (pairwise tree) and about another origin: same moments.
   while (parts.size() > 1) {
     std::vector<Moments> next;
     for (std::size_t i = 0; i + 1 < parts.size(); i += 2) next.push_back(merge(parts[i], parts[i + 1]));
     if (parts.size() % 2) next.push_back(parts.back());
     parts = next;
   }
-  const Moments a = sum.shifted({0.3, -0.2, 0.1}), b = parts[0].shifted({0.3, -0.2, 0.1});
-  for (int i = 0; i < kNumMoments; ++i)
-    EXPECT_NEAR(a.m[i], b.m[i], 1e-12 * (1 + std::abs(a.m[i]))) << i;
+  const Moments s = sum.shifted(p), t = parts[0].shifted(p);
+  EXPECT_EQ(s.origin, p);
+  for (int k = 0; k < kNumMoments; ++k) {
+    EXPECT_NEAR(s.m[k], direct[k], 1e-12 * (1 + std::abs(direct[k]))) << k;
+    EXPECT_NEAR(t.m[k], direct[k], 1e-12 * (1 + std::abs(direct[k]))) << k;
+  }
+  // One triangle far from its own centroid: the shift's binomial terms matter.
+  const Vector3d a(2.0, 1.0, -1.5), b(2.3, 1.1, -1.4), c(2.1, 1.4, -1.2), far(-1.0, 0.5, 3.0);
+  const auto d = duffy_moments(a, b, c, far);
+  const Moments one = Moments::triangle(a, b, c).shifted(far);
+  for (int k = 0; k < kNumMoments; ++k) EXPECT_NEAR(one.m[k], d[k], 1e-11 * (1 + std::abs(d[k]))) << k;
 }
 
 TEST(FitTest, PointsOnAnalyticSurfacesAreRecoveredExactly) {

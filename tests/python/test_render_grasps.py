@@ -15,7 +15,7 @@ import pytest
 
 ROOT = Path(os.environ.get("QG_SOURCE_DIR", Path(__file__).resolve().parents[2]))
 SCRIPT = ROOT / "scripts" / "render_grasps.py"
-OBJECTS = ["cat", "duck"]
+OBJECTS = ["bowl", "duck"]
 
 
 def run(*args, timeout=180):
@@ -33,11 +33,14 @@ def plan(tmp_path_factory):
     subprocess.run([exe, "--json", out, "-q", *meshes], check=True, timeout=120)
     doc = json.loads(out.read_text())
     assert [o["name"] for o in doc] == OBJECTS
-    # The pictures below: the duck has both grasps; the cat has a convex grasp and no valid
-    # constriction one (docs/planning.md: its neck hyperboloids are all excluded).
+    # The pictures below: the duck has both grasps; the bowl has a convex grasp and, having no
+    # constriction at all (its manifest lists none), no constriction grasp: the panel of a
+    # missing grasp. (Not the cat, whose missing neck grasp is a shortcoming to be fixed.)
     by = {o["name"]: o for o in doc}
     assert by["duck"]["best_convex"] and by["duck"]["best_constriction"]
-    assert by["cat"]["best_convex"] and by["cat"]["best_constriction"] is None
+    manifest = {m["name"]: m for m in json.loads((ROOT / "models" / "objects" / "manifest.json").read_text())}
+    assert not manifest["bowl"]["constrictions"]
+    assert by["bowl"]["best_convex"] and by["bowl"]["best_constriction"] is None
     return out
 
 
@@ -71,7 +74,7 @@ def test_pictures(plan, tmp_path):
         for side, panel in (("convex", img[:, : w // 2]), ("constriction", img[:, w // 2:])):
             nr, nb = red(panel).sum(), blue(panel).sum()
             assert drawn(panel) > 0.06, f"{name} {side}: mostly blank"
-            if name == "cat" and side == "constriction":  # no grasp: the object without pads
+            if name == "bowl" and side == "constriction":  # no grasp: the object without pads
                 # (the red "no valid grasp" text is there; no blue pad)
                 assert nb < 20, f"{name} {side}: a pad drawn for a missing grasp"
                 continue
@@ -79,7 +82,7 @@ def test_pictures(plan, tmp_path):
     sheet = load(tmp_path / "grasps.png")
     assert drawn(sheet) > 0.06
     h = sheet.shape[0]
-    for k, name in enumerate(OBJECTS):  # one row per object, pads in each row (the cat's
+    for k, name in enumerate(OBJECTS):  # one row per object, pads in each row (the bowl's
         # convex grasp has them)
         row = sheet[k * h // 2:(k + 1) * h // 2]
         assert red(row).sum() > 40 and blue(row).sum() > 40, f"grasps.png row {name}"

@@ -31,6 +31,8 @@ int pattern_count(GraspSurface s) {
   return 0;
 }
 
+bool is_search_candidate(const Candidate& c) { return c.pattern >= pattern_count(c.surface); }
+
 bool is_constriction(GraspSurface s) {
   return s == GraspSurface::kHyperboloid || s == GraspSurface::kConstriction || s == GraspSurface::kProfile;
 }

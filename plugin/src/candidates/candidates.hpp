@@ -35,8 +35,13 @@ enum class GraspSurface : int {
 const char* to_string(GraspSurface s);
 /// A grasp on a constricted part: a hyperboloid's waist, a constriction, a width-profile neck.
 bool is_constriction(GraspSurface s);
-/// Number of the paper's candidate patterns of the type: 24, 24, 8, 16 (0 for planar pairs).
+/// Number of the paper's candidate patterns of the type: 24, 24, 8, 16 (0 for planar pairs and
+/// width-profile constrictions, which are all the search's).
 int pattern_count(GraspSurface s);
+
+struct Candidate;
+/// A candidate of the grasp search, not one of the paper's patterns (pattern >= pattern_count).
+bool is_search_candidate(const Candidate& c);
 
 struct Candidate {
   GraspSurface surface = GraspSurface::kEllipsoid;

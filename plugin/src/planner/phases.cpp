@@ -348,9 +348,7 @@ void precheck(const PlanContext& ctx, std::size_t i, Item& it) {
     // on the pads (at most 0.4 pad length): an object lying on the table (a tool, a
     // bottle on its side) is pinched above its equator instead of not at all.
     const Eigen::Vector3d a = pc.X_OG.linear().col(2);
-    const bool is_search = c.surface == GraspSurface::kPlanar || c.surface == GraspSurface::kProfile ||
-                           c.pattern >= pattern_count(c.surface);
-    if (cl < 0 && is_search && a.dot(ctx.plane_n) < -0.5) {
+    if (cl < 0 && is_search_candidate(c) && a.dot(ctx.plane_n) < -0.5) {
       const double lift = (1e-3 - cl) / -a.dot(ctx.plane_n);
       if (lift <= 0.4 * G.pad.length_m) {
         Eigen::Isometry3d X = pc.X_OG;
@@ -465,7 +463,7 @@ void precheck(const PlanContext& ctx, std::size_t i, Item& it) {
   }
 
   it.tkey = twin_key(c, w.level);
-  it.search = c.surface == GraspSurface::kPlanar || c.pattern >= pattern_count(c.surface);
+  it.search = is_search_candidate(c);
   it.probed = true;
   if (!it.search) approach_check(ctx, i, it);
 }

@@ -48,16 +48,6 @@ def md(s):
     return str(s).replace("|", "\\|").replace("\n", " ")
 
 
-def triangles(path):
-    """Triangles in the OBJ file (polygons fanned), before the loader welds and drops degenerate ones."""
-    n = 0
-    with open(path, errors="replace") as f:
-        for line in f:
-            if line.startswith("f "):
-                n += max(len(line.split()) - 3, 0)
-    return n
-
-
 NUMBER = re.compile(r"-?\d+(?:\.\d+)?(?:e[-+]?\d+)?")
 
 
@@ -230,7 +220,7 @@ def main():
     for n in names:
         m = entries[n]
         o = search.get(n)
-        ntri = triangles(ROOT / "models/real" / m["file"])
+        ntri = (o or {}).get("triangles", "?")
         if o is None or "error" in o:
             err = (o or {}).get("error", "not in the plan output")
             summary.append([n, str(ntri), "yes" if m["fits_stroke"] else "no", "**error**", "-", "-",
@@ -390,8 +380,8 @@ def main():
         "hyperboloid (hyp), two-surface constriction (con), width-profile constriction (pro). "
         "\"z\" is the grasp point's height above the table (the object's lowest point), the index the "
         "stability index (docs/method.md, section 7) by which the valid candidates are ranked. "
-        "Triangles are counted in the file (polygons fanned), before the loader welds and drops "
-        "degenerate ones. The reasons quoted are the planner's, grouped ignoring their numbers "
+        "Triangles are the mesh as planned (the loader's count after welding and dropping "
+        "degenerate ones). The reasons quoted are the planner's, grouped ignoring their numbers "
         "(\"Nx\" = how many candidates; a number that varies within a group is given as its range, "
         "min-max).",
         "",

@@ -321,6 +321,7 @@ int main(int argc, char** argv) {
       o.set("status", to_string(r.status));
       o.set("message", r.message);
       o.set("mesh_hash", r.mesh_hash);
+      o.set("triangles", static_cast<double>(mesh.triangles.size()));  // as planned (welded, cleaned)
       o.set("total_ms", r.total_ms);
       Json st = Json::object();
       for (std::size_t i = 0; i < r.stage_names.size(); ++i) st.set(r.stage_names[i], r.stage_ms[i]);

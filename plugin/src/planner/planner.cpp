@@ -175,11 +175,13 @@ void cut_levels(const Mesh& mesh, ObjectData& obj, const std::vector<double>& le
   }
 }
 
-std::string no_surface_message(const std::vector<double>& levels, const std::vector<int>& clusters) {
+std::string no_surface_message(const std::vector<double>& levels, const std::vector<int>& clusters, bool search) {
   std::ostringstream m;
   m << "no ellipsoid, elliptic cylinder, one-sheet hyperboloid or constriction among the clusters at";
   for (std::size_t i = 0; i < levels.size(); ++i)
     m << (i ? ", " : " ") << num(levels[i] * 1e3) << " mm (" << clusters[i] << " clusters)";
+  // The search's kinds from the mesh itself (when the surface-type filter lets them in).
+  if (search) m << "; no pair of opposite flat faces within the stroke and no constriction in the width profile";
   return m.str();
 }
 
@@ -267,7 +269,7 @@ PlanResult Planner::plan(const PlanRequest& request) {
   const std::vector<Work>& work = ctx.gen.work;
   if (work.empty()) {
     res.status = PlanStatus::kNoUsableSurface;
-    res.message = no_surface_message(levels, res.clusters_per_level);
+    res.message = no_surface_message(levels, res.clusters_per_level, S.candidates == CandidateMode::kSearch);
     res.total_ms = ms_since(t_start);
     return res;
   }

@@ -23,6 +23,10 @@ pkg_check_modules(LCM REQUIRED IMPORTED_TARGET lcm)
 # FCL: plain target `fcl`; never its pkg-config (its cflags force -std=c++11, TOOLCHAIN.md).
 find_package(fcl 0.7 REQUIRED)
 find_package(NLopt REQUIRED)
+# Convex hulls (the simulator's stand-in solid for open meshes): Debian libqhull-dev, reentrant C API.
+find_package(Qhull REQUIRED)
+# Mesh simplification (the simulator's collision mesh): Debian libmeshoptimizer-dev.
+find_package(meshoptimizer REQUIRED)
 
 enable_testing()
 

@@ -2,6 +2,7 @@
 add_library(quadgrasp SHARED
   src/mesh/mesh.cpp
   src/mesh/properties.cpp
+  src/mesh/solid.cpp
   src/quadric/moments.cpp
   src/quadric/fit.cpp
   src/quadric/classify.cpp
@@ -9,7 +10,7 @@ add_library(quadgrasp SHARED
   src/clustering/approximate.cpp
 )
 target_include_directories(quadgrasp PUBLIC $<BUILD_INTERFACE:${CMAKE_CURRENT_SOURCE_DIR}/src>)
-target_link_libraries(quadgrasp PUBLIC Eigen3::Eigen PRIVATE assimp::assimp)
+target_link_libraries(quadgrasp PUBLIC Eigen3::Eigen PRIVATE assimp::assimp Qhull::qhull_r)
 target_compile_options(quadgrasp PRIVATE ${QG_WARNINGS})
 set_target_properties(quadgrasp PROPERTIES VERSION ${PROJECT_VERSION} SOVERSION 0)
 

@@ -5,7 +5,6 @@ find_package(nlohmann_json 3.2 REQUIRED)
 
 add_library(quadgrasp_sim STATIC
   src/physics_config.cpp
-  src/mass_properties.cpp
   src/pad_sampler.cpp
   src/trial.cpp
   src/scene_render.cpp

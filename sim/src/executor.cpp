@@ -1,5 +1,7 @@
 #include "executor.hpp"
 
+#include "mesh/solid.hpp"
+
 #include "planner/planner.hpp"
 #include "render/render.hpp"
 #include "scene_render.hpp"
@@ -151,12 +153,13 @@ std::shared_ptr<const Mesh> SimExecutor::Impl::object_of(const execute_request& 
   MessageMesh got = mesh_from_message(MeshSource{r.uri, &r.mesh, r.scale, r.units, r.up_axis}, config.model_roots,
                                       config.max_triangles);
   manifest_mass_kg = got.bundled ? got.bundled->mass_kg : 0.0;
-  if (!got.mesh.report.closed())
-    throw RequestError(Status::ERROR_MESH,
-                       "the object mesh is not closed (" + std::to_string(got.mesh.report.boundary_edges) +
-                           " boundary edges, " + std::to_string(got.mesh.report.nonmanifold_edges) +
-                           " non-manifold edges): the simulator needs a closed mesh for the object's volume, mass "
-                           "and inertia (close it, or send a watertight collision mesh)");
+  // Open, multi-shell or inconsistently wound meshes are simulated (mesh/solid.hpp); only a
+  // mesh with no solid stand-in at all (flat: its convex hull encloses nothing) is refused.
+  try {
+    (void)mass_properties(got.mesh, 1000.0);
+  } catch (const MassPropertiesError& e) {
+    throw RequestError(Status::ERROR_MESH, std::string("the object mesh cannot be simulated: ") + e.what());
+  }
   auto mesh = std::make_shared<const Mesh>(std::move(got.mesh));
   how = r.uri.empty() ? "inline mesh" : "mesh from " + r.uri;
   if (!r.object_id.empty()) put(r.object_id, mesh, manifest_mass_kg);

@@ -6,15 +6,33 @@
 
 namespace quadgrasp::sim {
 
-PadSampler::PadSampler(const Mesh& mesh, bool flip) : mesh_(mesh), flip_(flip) {
-  const int n = static_cast<int>(mesh.triangles.size());
+PadSampler::PadSampler(const Mesh& mesh, bool flip) : vertices_(mesh.vertices), triangles_(mesh.triangles) {
+  if (flip)
+    for (auto& t : triangles_) std::swap(t[1], t[2]);
+  index();
+}
+
+PadSampler::PadSampler(std::vector<Eigen::Vector3d> vertices, std::vector<Eigen::Vector3i> triangles,
+                       std::vector<unsigned char> two_sided)
+    : vertices_(std::move(vertices)), triangles_(std::move(triangles)), two_sided_(std::move(two_sided)) {
+  index();
+}
+
+void PadSampler::index() {
+  const int n = static_cast<int>(triangles_.size());
+  if (two_sided_.size() != triangles_.size()) two_sided_.assign(n, 0);
   tlo_.resize(n);
   thi_.resize(n);
   order_.resize(n);
+  normals_.resize(n);
   for (int t = 0; t < n; ++t) {
-    const Eigen::Vector3i& tri = mesh.triangles[t];
-    tlo_[t] = mesh.vertices[tri[0]].cwiseMin(mesh.vertices[tri[1]]).cwiseMin(mesh.vertices[tri[2]]);
-    thi_[t] = mesh.vertices[tri[0]].cwiseMax(mesh.vertices[tri[1]]).cwiseMax(mesh.vertices[tri[2]]);
+    const Eigen::Vector3i& tri = triangles_[t];
+    const Eigen::Vector3d &a = vertices_[tri[0]], &b = vertices_[tri[1]], &c = vertices_[tri[2]];
+    tlo_[t] = a.cwiseMin(b).cwiseMin(c);
+    thi_[t] = a.cwiseMax(b).cwiseMax(c);
+    const Eigen::Vector3d nrm = (b - a).cross(c - a);
+    const double len = nrm.norm();
+    normals_[t] = len > 0 ? Eigen::Vector3d(nrm / len) : Eigen::Vector3d::Zero();
     order_[t] = t;
   }
   nodes_.reserve(2 * n / 4 + 2);
@@ -107,10 +125,10 @@ void PadSampler::query_box(const Eigen::Isometry3d& X_OB, const Eigen::Vector3d&
       const int t = order_[k];
       if (!overlaps(tlo_[t], thi_[t])) continue;
       // The triangle's own bounds in the box frame.
-      const Eigen::Vector3i& tri = mesh_.triangles[t];
-      const Eigen::Vector3d a = X_BO * mesh_.vertices[tri[0]];
-      const Eigen::Vector3d b = X_BO * mesh_.vertices[tri[1]];
-      const Eigen::Vector3d c = X_BO * mesh_.vertices[tri[2]];
+      const Eigen::Vector3i& tri = triangles_[t];
+      const Eigen::Vector3d a = X_BO * vertices_[tri[0]];
+      const Eigen::Vector3d b = X_BO * vertices_[tri[1]];
+      const Eigen::Vector3d c = X_BO * vertices_[tri[2]];
       const Eigen::Vector3d lo = a.cwiseMin(b).cwiseMin(c), hi = a.cwiseMax(b).cwiseMax(c);
       if ((lo.array() > h.array()).any() || (hi.array() < -h.array()).any()) continue;
       out->push_back(t);
@@ -155,14 +173,16 @@ int PadSampler::sample(const Eigen::Isometry3d& X_OP, double width, double lengt
   const double du = width / nu, dv = length / nv;
   std::vector<double> best(static_cast<std::size_t>(nu) * nv, std::numeric_limits<double>::infinity());
   for (int t : tris) {
-    // Facing the pad (outward normal against the pad's z): most of the rest leave here.
-    const double facing = mesh_.face_normals[t].dot(z_O);
-    if (flip_ ? facing <= 0 : facing >= 0) continue;
-    const Eigen::Vector3i& tri = mesh_.triangles[t];
-    Eigen::Vector3d q0 = X_PO * mesh_.vertices[tri[0]];
-    Eigen::Vector3d q1 = X_PO * mesh_.vertices[tri[1]];
-    Eigen::Vector3d q2 = X_PO * mesh_.vertices[tri[2]];
-    if (flip_) std::swap(q1, q2);
+    // Facing the pad (outward normal against the pad's z): most of the rest leave here. A
+    // two-sided triangle facing away is taken reversed.
+    const double facing = normals_[t].dot(z_O);
+    const bool reverse = two_sided_[t] && facing > 0;
+    if (facing >= 0 && !reverse) continue;
+    const Eigen::Vector3i& tri = triangles_[t];
+    Eigen::Vector3d q0 = X_PO * vertices_[tri[0]];
+    Eigen::Vector3d q1 = X_PO * vertices_[tri[1]];
+    Eigen::Vector3d q2 = X_PO * vertices_[tri[2]];
+    if (reverse) std::swap(q1, q2);
     // Facing the pad: outward normal against +z (twice the signed projected area < 0).
     const double area2 = (q1.x() - q0.x()) * (q2.y() - q0.y()) - (q1.y() - q0.y()) * (q2.x() - q0.x());
     if (!(area2 < 0)) continue;

@@ -3,7 +3,9 @@
 // along the pad width, y along its length, z the face normal pointing at the object), the pad's
 // width, length and soft-layer thickness and the grid size. Out: for each grid cell centre
 // (u, v) the object's surface point met first by the ray from (u, v, -thickness) along +z
-// through a triangle facing the pad, when it lies behind the face (z < 0): depth = -z.
+// through a triangle facing the pad, when it lies behind the face (z < 0): depth = -z. A
+// triangle marked two-sided (a shell with no inside: an open bottle, a label strip, a single-
+// sided sheet) faces the pad from either side.
 // Independent of the mesh's tessellation beyond its geometry. An axis-aligned box tree over the
 // triangles keeps a query to the triangles near the pad.
 #pragma once
@@ -35,6 +37,10 @@ class PadSampler {
  public:
   /// flip = the mesh's triangles face inwards (use them reversed).
   explicit PadSampler(const Mesh& mesh, bool flip = false);
+  /// Given triangles (wound outwards where they have an inside) and, per triangle, whether it
+  /// is two-sided (empty: none is).
+  PadSampler(std::vector<Eigen::Vector3d> vertices, std::vector<Eigen::Vector3i> triangles,
+             std::vector<unsigned char> two_sided);
 
   /// The triangles near a pad from an earlier query, reusable while the pad stays within
   /// `margin` of where it was (the query box was grown by it): same results, fewer tree walks.
@@ -68,8 +74,11 @@ class PadSampler {
     int first = 0, count = 0;   // leaf: range in order_
   };
   int build(int first, int count);
-  const Mesh& mesh_;
-  bool flip_;
+  void index();
+  std::vector<Eigen::Vector3d> vertices_;
+  std::vector<Eigen::Vector3i> triangles_;
+  std::vector<Eigen::Vector3d> normals_;    // unit (zero for a degenerate triangle)
+  std::vector<unsigned char> two_sided_;    // per triangle
   std::vector<Node> nodes_;
   std::vector<int> order_;
   std::vector<Eigen::Vector3d> tlo_, thi_;

@@ -1,6 +1,6 @@
 #include "trial.hpp"
 
-#include "mass_properties.hpp"
+#include "mesh/solid.hpp"
 #include "pad_sampler.hpp"
 #include "planner/planner.hpp"
 
@@ -9,6 +9,8 @@
 #include <algorithm>
 #include <chrono>
 #include <cmath>
+#include <cstdarg>
+#include <cstdio>
 #include <memory>
 #include <mutex>
 #include <sstream>
@@ -72,10 +74,27 @@ void require_pose(const std::string& field, const Eigen::Isometry3d& X) {
     throw TrialError(field + " rotation is not orthonormal with determinant 1");
 }
 
-// Once per process: dInitODE2 and the precision check.
+// An ODE error or debug message (an internal assertion, a bad argument ODE caught): ODE aborts
+// the process when its handler returns, so the handler throws instead; the trial ends failed
+// with ODE's message and the world is torn down with it.
+struct OdeError : std::runtime_error {
+  using std::runtime_error::runtime_error;
+};
+
+[[noreturn]] void ode_throw(const char* kind, int num, const char* msg, va_list ap) {
+  char buf[512];
+  std::vsnprintf(buf, sizeof buf, msg, ap);
+  throw OdeError(std::string("ODE ") + kind + " " + std::to_string(num) + ": " + buf);
+}
+void ode_error_handler(int num, const char* msg, va_list ap) { ode_throw("error", num, msg, ap); }
+void ode_debug_handler(int num, const char* msg, va_list ap) { ode_throw("internal error", num, msg, ap); }
+
+// Once per process: dInitODE2, the precision check and the error handlers.
 void init_ode() {
   static std::once_flag once;
   std::call_once(once, [] {
+    dSetErrorHandler(ode_error_handler);
+    dSetDebugHandler(ode_debug_handler);
     dInitODE2(0);
     if (!dCheckConfiguration("ODE_double_precision"))
       throw std::runtime_error("quadgrasp_sim: the ODE library is not double precision");
@@ -167,7 +186,13 @@ const char* part_name(int p) {
 class Trial {
  public:
   Trial(const TrialRequest& r, const TrialCallbacks& cb) : req_(r), cb_(cb), cfg_(r.physics), st_(r.settings) {}
-  ~Trial() { destroy(); }
+  ~Trial() {
+    try {
+      destroy();
+    } catch (const std::exception& e) {  // an ODE error while tearing down: leak, do not abort
+      std::fprintf(stderr, "quadgrasp_sim: while destroying a trial's world: %s\n", e.what());
+    }
+  }
   TrialResult run();
 
  private:
@@ -314,6 +339,11 @@ void Trial::validate() {
   } catch (const MassPropertiesError& e) {
     throw TrialError(e.what());
   }
+  // What ODE's dMassCheck asks, checked here (mass_properties guarantees it; an abort in ODE
+  // would take the process down).
+  if (!valid_rigid_body(mp_.mass, mp_.inertia))
+    throw TrialError("the object's mass properties are not a rigid body's (mass " + num(mp_.mass) +
+                     " kg, inertia not positive definite)");
 }
 
 }  // namespace
@@ -497,12 +527,11 @@ void Trial::build_world() {
 
   // Object: body at the centre of mass, trimesh geom in O.
   const Mesh& mesh = *req_.mesh;
+  // Shells wound consistently (closed ones outwards); open shells' triangles two-sided.
+  OrientedShells oriented = orient_shells(mesh);
   tri_vertices_.reserve(mesh.vertices.size() * 3);
   for (const auto& v : mesh.vertices) tri_vertices_.insert(tri_vertices_.end(), {v.x(), v.y(), v.z()});
-  for (const auto& t : mesh.triangles) {
-    if (mp_.inside_out) tri_indices_.insert(tri_indices_.end(), {t[0], t[2], t[1]});
-    else tri_indices_.insert(tri_indices_.end(), {t[0], t[1], t[2]});
-  }
+  for (const auto& t : oriented.triangles) tri_indices_.insert(tri_indices_.end(), {t[0], t[1], t[2]});
   tridata_ = dGeomTriMeshDataCreate();
   dGeomTriMeshDataBuildDouble(tridata_, tri_vertices_.data(), 3 * sizeof(double),
                               static_cast<int>(mesh.vertices.size()), tri_indices_.data(),
@@ -519,7 +548,7 @@ void Trial::build_world() {
   X_BO_ = Eigen::Isometry3d(Eigen::Translation3d(-mp_.com));
   dGeomSetBody(object_geom_, object_);
   set_geom_world(object_geom_, req_.X_WO);
-  sampler_ = std::make_unique<PadSampler>(mesh, mp_.inside_out);
+  sampler_ = std::make_unique<PadSampler>(mesh.vertices, std::move(oriented.triangles), std::move(oriented.two_sided));
   // The object rests on the table until something touches it: a disabled body costs the solver
   // nothing, and ODE enables it when a contact joins it to an enabled body (sim/README.md).
   dBodyDisable(object_);
@@ -1013,6 +1042,7 @@ TrialResult Trial::run() {
   validate();  // throws TrialError
   init_ode();
   res_.object_mass_kg = mp_.mass;
+  res_.mass_model = mp_.solid_note;
   grip_force_ = st_.grip_force_n;
   if (grip_force_ == 0 && st_.grip_force_zero_means_max) grip_force_ = req_.gripper.grip.max_force_n;
   const double target_opening = req_.contact_width_m > 0
@@ -1179,6 +1209,12 @@ TrialResult Trial::run() {
     // Drops and timeouts after the grasp are outcomes of a trial that ran; the rest failed.
     const TrialPhase reached = res_.phase_reached;
     enter(TrialPhase::kFailed, a.message);
+    res_.phase_reached = reached;
+  } catch (const OdeError& e) {
+    res_.failure_reason = FailureReason::kError;
+    res_.failure_message = std::string(e.what()) + " (the trial was stopped; the simulator carries on)";
+    const TrialPhase reached = res_.phase_reached;
+    enter(TrialPhase::kFailed, res_.failure_message);
     res_.phase_reached = reached;
   }
   res_.sim_time_s = t_;

@@ -30,7 +30,7 @@
 // Deterministic: the same request gives the same result bit for bit (ODE's solver reordering
 // is seeded from settings.seed; no wall-clock input).
 //
-// Bad input (no mesh, an open mesh, NaN in a pose, a rotation that is not one, an opening
+// Bad input (no mesh, a mesh with no solid stand-in (flat), NaN in a pose, a rotation that is not one, an opening
 // outside the stroke, a negative mass or friction, settings out of range) throws TrialError with
 // a message naming the field. Outcomes (unreachable, collision, nothing grasped, dropped, slip)
 // are results.
@@ -114,7 +114,7 @@ struct TrialSettings {
 };
 
 struct TrialRequest {
-  const Mesh* mesh = nullptr;       // the object in O; closed; must outlive the call
+  const Mesh* mesh = nullptr;       // the object in O (open or closed); must outlive the call
   Eigen::Isometry3d X_WO = Eigen::Isometry3d::Identity();
   double mass_kg = 0.0;             // 0 = density * volume
   double density_kg_m3 = 1000.0;
@@ -190,6 +190,9 @@ struct TrialResult {
   double wall_solver_s = 0.0;       // ODE's step
   long steps = 0;
   double object_mass_kg = 0.0;
+  /// The solid the mass and inertia came from: "the mesh (closed, 1 shell)", or "the convex
+  /// hull (...): the mesh is open (...)" (mesh/solid.hpp).
+  std::string mass_model;
   FailureReason failure_reason = FailureReason::kNone;
   std::string failure_message;
   std::string message;              // one-line summary

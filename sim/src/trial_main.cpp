@@ -4,7 +4,7 @@
 // printed (and written under "bench" in the --json output).
 // Exit status: 0 the trial ran (whatever the grasp did), 1 the planner found no such candidate,
 // 2 bad command line or bad input (one line on stderr).
-#include "mass_properties.hpp"
+#include "mesh/solid.hpp"
 #include "mesh/mesh.hpp"
 #include "object_input.hpp"
 #include "planner/planner.hpp"
@@ -188,9 +188,6 @@ int main(int argc, char** argv) {
     for (const std::string& note : object.notes) std::printf("%s: %s\n", object.name.c_str(), note.c_str());
     PhysicsConfig physics = physics_path.empty() ? load_physics_config(QG_SIM_CONFIG_DIR "/physics.json")
                                                  : load_physics_config(physics_path);
-    if (!mesh.report.closed())
-      fail(path + ": the mesh is open (" + std::to_string(mesh.report.boundary_edges) +
-           " boundary edges): the simulator needs a closed mesh for the object's volume and mass");
     Planner planner;
     PlanRequest pr;
     pr.mesh = &mesh;
@@ -277,8 +274,8 @@ int main(int argc, char** argv) {
       r = run_trial(req);
       record();
     }
-    std::printf("  %s\n  mass %.3f kg, reason %s, phase %s, pad contacts %d+%d, torsion capacity %.4f N*m\n",
-                r.message.c_str(), r.object_mass_kg, to_string(r.failure_reason), to_string(r.phase_reached),
+    std::printf("  %s\n  mass %.3f kg (inertia of %s), reason %s, phase %s, pad contacts %d+%d, torsion capacity %.4f N*m\n",
+                r.message.c_str(), r.object_mass_kg, r.mass_model.c_str(), to_string(r.failure_reason), to_string(r.phase_reached),
                 r.pad_contacts[0], r.pad_contacts[1], r.torsion_capacity_nm);
     std::printf("  wall: path %.3f s, collision %.3f s, solver %.3f s, total %.3f s; %ld steps\n", r.wall_path_s,
                 r.wall_collision_s, r.wall_solver_s, r.wall_time_s, r.steps);
@@ -340,6 +337,7 @@ int main(int argc, char** argv) {
       j["sim_time_s"] = r.sim_time_s;
       j["wall_time_s"] = r.wall_time_s;
       j["object_mass_kg"] = r.object_mass_kg;
+      j["mass_model"] = r.mass_model;
       if (bench) {
         j["sim_rtf"] = rtf_med;  // kept at the top level too (older readers)
         j["bench"] = {{"sim_rtf", rtf_med},

@@ -270,18 +270,37 @@ TEST(Executor, ATiltAtRateZeroRunsAtTheTrialsDefaultRate) {
   EXPECT_NE(res.message.find("rad"), std::string::npos) << res.message;
 }
 
-TEST(Executor, AnOpenMeshIsRefusedBecauseItHasNoVolume) {
+TEST(Executor, AnOpenMeshRunsAndAFlatOneIsRefused) {
   const Mesh closed = testutil::cylinder(0.03, 0.12);
   execute_request r = cylinder_request(closed);
-  // Drop the last triangle: a hole.
+  SimExecutor ex(config());
+  Recorder rec0;
+  const trial_result whole = ex.execute(r, rec0.sink());
+  ASSERT_EQ(whole.status, S::OK) << whole.message;
+  ASSERT_TRUE(whole.held) << whole.message;
+  // Drop the last triangle: a hole. The trial runs on the convex hull's mass properties (the
+  // closed cylinder's own) and grasps the mesh as it is: the same outcome.
   r.mesh.num_triangles -= 1;
   r.mesh.indices.resize(r.mesh.indices.size() - 3);
   r.mesh.num_indices = static_cast<int32_t>(r.mesh.indices.size());
-  SimExecutor ex(config());
+  r.object_id = "open-cylinder";
   Recorder rec;
   const trial_result res = ex.execute(r, rec.sink());
-  EXPECT_EQ(res.status, S::ERROR_MESH) << res.message;
-  EXPECT_NE(res.message.find("not closed"), std::string::npos) << res.message;
+  EXPECT_EQ(res.status, S::OK) << res.message;
+  EXPECT_EQ(res.held, whole.held) << res.message;
+  EXPECT_EQ(res.failure_reason, whole.failure_reason) << res.message;
+  EXPECT_NEAR(res.max_torque_sustained_nm, whole.max_torque_sustained_nm, 0.05 * whole.max_torque_sustained_nm + 1e-3)
+      << res.message;
+  // A flat sheet has no solid stand-in: refused, naming why.
+  execute_request f = cylinder_request(closed);
+  f.object_id = "sheet";
+  f.mesh = mesh_message(build_mesh({{0, 0, 0}, {0.05, 0, 0}, {0.05, 0.05, 0}, {0, 0.05, 0}}, {{0, 1, 2}, {0, 2, 3}},
+                                    "sheet"));
+  Recorder rec2;
+  const trial_result flat = ex.execute(f, rec2.sink());
+  EXPECT_EQ(flat.status, S::ERROR_MESH) << flat.message;
+  EXPECT_NE(flat.message.find("cannot be simulated"), std::string::npos) << flat.message;
+  EXPECT_NE(flat.message.find("span no volume"), std::string::npos) << flat.message;
 }
 
 TEST(Executor, UnreachableIsATrialThatRanAndFailed) {

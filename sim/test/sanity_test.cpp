@@ -179,11 +179,21 @@ TEST(BadInput, RefusedWithAMessageNamingTheField) {
   ASSERT_FALSE(open.report.closed());
   TrialRequest o = q;
   o.mesh = &open;
+  // It runs: the inertia of its convex hull (the closed cylinder's), contact on the mesh as it is.
+  const TrialResult ro = run_trial(o);
+  EXPECT_EQ(ro.failure_reason, FailureReason::kNone) << ro.message;
+  EXPECT_TRUE(ro.held) << ro.message;
+  EXPECT_NE(ro.mass_model.find("convex hull"), std::string::npos) << ro.mass_model;
+  EXPECT_NE(ro.mass_model.find("open (32 boundary"), std::string::npos) << ro.mass_model;
+  // A flat sheet has no solid stand-in: refused.
+  const Mesh sheet = build_mesh({{0, 0, 0}, {0.05, 0, 0}, {0.05, 0.05, 0}, {0, 0.05, 0}}, {{0, 1, 2}, {0, 2, 3}}, "sheet");
+  TrialRequest sh = q;
+  sh.mesh = &sheet;
   try {
-    run_trial(o);
-    ADD_FAILURE() << "an open mesh was accepted";
+    run_trial(sh);
+    ADD_FAILURE() << "a flat mesh was accepted";
   } catch (const TrialError& e) {
-    EXPECT_NE(std::string(e.what()).find("not closed"), std::string::npos) << e.what();
+    EXPECT_NE(std::string(e.what()).find("no solid to simulate"), std::string::npos) << e.what();
   }
   TrialRequest neg = q;
   neg.mass_kg = -1;

@@ -14,7 +14,7 @@
 // object along the closing axis. The tilt at which the object starts to turn in the pads measures
 // the torsional friction against gravity, and agrees with the torque ramp's result
 // (OnsetTorqueAgreesWithTheTorqueRamp).
-#include "mass_properties.hpp"
+#include "mesh/solid.hpp"
 #include "mesh/mesh.hpp"
 #include "planner/planner.hpp"
 #include "sim_test_util.hpp"

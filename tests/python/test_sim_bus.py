@@ -341,12 +341,14 @@ def test_bad_input_each_answered_once_and_the_sim_stays_up(planned, sim, client,
     nan_pos = copy_candidate(cand, position_m=[cand.position_m[0], math.nan, cand.position_m[2]])
     long_q = copy_candidate(cand, quaternion=[1.3 * x for x in cand.quaternion])
     wide = copy_candidate(cand, opening_m=0.2)
-    verts, tris = open_box()
+    sheet_v = np.array([[0.0, 0.0, 0.0], [0.05, 0.0, 0.0], [0.05, 0.05, 0.0], [0.0, 0.05, 0.0]])
+    sheet_t = np.array([[0, 1, 2], [0, 2, 3]])
     cases = [  # (label, execute() arguments, status, words the message must contain)
         ("nan", dict(candidate=nan_pos), S.ERROR_BAD_REQUEST, ("candidate.position_m", "not finite")),
         ("quat", dict(candidate=long_q), S.ERROR_BAD_REQUEST, ("candidate.quaternion", "unit quaternion")),
         ("wide", dict(candidate=wide), S.ERROR_BAD_REQUEST, ("opening_m", "stroke")),
-        ("open", dict(uri="", vertices=verts, triangles=tris), S.ERROR_MESH, ("not closed",)),
+        ("flat", dict(uri="", vertices=sheet_v, triangles=sheet_t), S.ERROR_MESH,
+         ("cannot be simulated", "span no volume")),
         ("forbidden", dict(uri="../../../../etc/passwd"), S.ERROR_FORBIDDEN, ("outside the model roots",)),
         ("forbidden2", dict(uri="file:///etc/passwd"), S.ERROR_FORBIDDEN, ("/etc/passwd",)),
         ("missing", dict(uri="objects/no_such_object.ply"), S.ERROR_NOT_FOUND, ("no_such_object.ply",)),

@@ -47,6 +47,19 @@ class Reader {
     return root;
   }
 
+  /// The same for a text (a description that came in a message).
+  json parse_text(const std::string& text, std::initializer_list<const char*> allowed) const {
+    json root;
+    try {
+      root = json::parse(text);
+    } catch (const json::exception& e) {
+      throw Error(source_ + ": not valid JSON (" + e.what() + "); note that NaN and Infinity are not JSON numbers");
+    }
+    if (!root.is_object()) fail("(top level)", "must be a JSON object");
+    check_keys(root, "", allowed);
+    return root;
+  }
+
   void check_keys(const json& obj, const std::string& prefix, std::initializer_list<const char*> allowed) const {
     std::set<std::string> ok(allowed.begin(), allowed.end());
     ok.insert(always_.begin(), always_.end());

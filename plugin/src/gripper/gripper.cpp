@@ -3,6 +3,7 @@
 #include "common/strict_json.hpp"
 
 #include <cmath>
+#include <cstdint>
 #include <cstdio>
 
 namespace quadgrasp {
@@ -94,10 +95,48 @@ bool operator==(const GripperModel& a, const GripperModel& b) {
          a.flange.rotation_about_z_rad == b.flange.rotation_about_z_rad;
 }
 
+namespace {
+#define QG_GRIPPER_KEYS {"format", "name", "frame_G", "note", "palm", "finger", "pad", "stroke", "grip", "approach", "flange"}
+GripperModel gripper_from_json(const Reader& r, const nlohmann::json& root, const std::string& path);
+}  // namespace
+
 GripperModel load_gripper(const std::string& path) {
   const Reader r(path);
-  const nlohmann::json root = r.parse_file("gripper file", {"format", "name", "frame_G", "note", "palm", "finger",
-                                                           "pad", "stroke", "grip", "approach", "flange"});
+  return gripper_from_json(r, r.parse_file("gripper file", QG_GRIPPER_KEYS), path);
+}
+
+GripperModel parse_gripper(const std::string& text, const std::string& source) {
+  const Reader r(source);
+  return gripper_from_json(r, r.parse_text(text, QG_GRIPPER_KEYS), source);
+}
+
+std::string gripper_hash(const GripperModel& m) {
+  std::uint64_t h = 1469598103934665603ull;  // FNV-1a 64 over the name and every number
+  auto feed = [&h](const void* data, std::size_t n) {
+    const auto* p = static_cast<const unsigned char*>(data);
+    for (std::size_t i = 0; i < n; ++i) {
+      h ^= p[i];
+      h *= 1099511628211ull;
+    }
+  };
+  feed(m.name.data(), m.name.size());
+  const double v[] = {m.palm.size_m.x(), m.palm.size_m.y(), m.palm.size_m.z(), m.palm.center_m.x(),
+                      m.palm.center_m.y(), m.palm.center_m.z(), m.finger.thickness_m, m.finger.width_m,
+                      m.finger.length_m, m.finger.tip_extension_m, m.pad.width_m, m.pad.length_m,
+                      m.pad.thickness_m, m.pad.stiffness_pa_per_m, m.stroke.min_opening_m,
+                      m.stroke.max_opening_m, m.grip.max_force_n, m.approach.distance_m,
+                      m.flange.tool_length_m, m.flange.rotation_about_z_rad};
+  for (double x : v) {
+    const double z = x == 0 ? 0.0 : x;  // -0 and +0 alike
+    feed(&z, sizeof z);
+  }
+  char buf[17];
+  std::snprintf(buf, sizeof buf, "%016llx", static_cast<unsigned long long>(h));
+  return buf;
+}
+
+namespace {
+GripperModel gripper_from_json(const Reader& r, const nlohmann::json& root, const std::string& path) {
   const std::string format = r.text_or(root, "", "format", "");
   if (format != "quadgrasp-gripper-1")
     r.fail("format", "must be \"quadgrasp-gripper-1\", got \"" + format + "\"");
@@ -138,6 +177,8 @@ GripperModel load_gripper(const std::string& path) {
   m.validate(path);
   return m;
 }
+#undef QG_GRIPPER_KEYS
+}  // namespace
 
 GripperModel default_gripper() { return GripperModel{}; }
 

@@ -99,6 +99,14 @@ inline bool operator!=(const GripperModel& a, const GripperModel& b) { return !(
 /// keys are refused (a typo must not silently fall back to a default). Throws GripperError.
 GripperModel load_gripper(const std::string& path);
 
+/// The same from the file's text (a description that came in a message); `source` names it in
+/// the messages.
+GripperModel parse_gripper(const std::string& text, const std::string& source);
+
+/// Content hash of a gripper (its name and every number): FNV-1a 64, 16 hex digits. The same
+/// description gives the same hash whether it was read from a file or a message.
+std::string gripper_hash(const GripperModel& model);
+
 /// The built-in default: GripperModel{} (the same numbers as models/gripper.json).
 GripperModel default_gripper();
 

@@ -6,12 +6,14 @@ find_package(nlohmann_json 3.2 REQUIRED)
 add_library(quadgrasp_sim STATIC
   src/physics_config.cpp
   src/pad_sampler.cpp
+  src/collision_mesh.cpp
   src/trial.cpp
   src/scene_render.cpp
   src/executor.cpp
 )
 target_include_directories(quadgrasp_sim PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}/src)
-target_link_libraries(quadgrasp_sim PUBLIC quadgrasp PRIVATE PkgConfig::ODE nlohmann_json::nlohmann_json)
+target_link_libraries(quadgrasp_sim PUBLIC quadgrasp PRIVATE PkgConfig::ODE nlohmann_json::nlohmann_json
+                      meshoptimizer::meshoptimizer)
 target_compile_options(quadgrasp_sim PRIVATE ${QG_WARNINGS})
 target_compile_definitions(quadgrasp_sim PUBLIC
   QG_SIM_CONFIG_DIR="${CMAKE_CURRENT_SOURCE_DIR}/config")

@@ -104,6 +104,16 @@ set_tests_properties(orchestrator PROPERTIES
   ENVIRONMENT "PYTHONPATH=${QG_LCMTYPES_PYTHON_DIR}:${PROJECT_SOURCE_DIR}/orchestrator;PYTHONDONTWRITEBYTECODE=1;QG_BUILD_DIR=${PROJECT_BINARY_DIR}"
   TIMEOUT 600)
 
+# The simulator on meshes as users bring them, through the orchestrator on the private bus: open,
+# single-sided, inconsistently wound, multi-shell and 46k-triangle meshes on one simulator
+# process; a trial script's gripper reaching both processes (issue 15).
+add_test(NAME sim_real_meshes
+  COMMAND "${PROJECT_SOURCE_DIR}/scripts/privbus" --
+          ${_qg_pytest} "${CMAKE_CURRENT_SOURCE_DIR}/python/test_sim_real_meshes.py")
+set_tests_properties(sim_real_meshes PROPERTIES
+  ENVIRONMENT "PYTHONPATH=${QG_LCMTYPES_PYTHON_DIR}:${PROJECT_SOURCE_DIR}/orchestrator;PYTHONDONTWRITEBYTECODE=1;QG_BUILD_DIR=${PROJECT_BINARY_DIR}"
+  TIMEOUT 600)
+
 # The run report (orchestrator/qgorch/report.py) on synthetic run folders: load_run (truncated
 # last line), report.html's links, the plots' Spearman rho, the paper check, the empty run, and a
 # headless Chromium screenshot of the page (/usr/bin/chromium, installed by scripts/setup).

@@ -119,6 +119,8 @@ class Runner:
 
     def _settings(self, o):
         fields = dict(self.script.planner)
+        if self.script.gripper_json:
+            fields["gripper_json"] = self.script.gripper_json
         if o.placement is not None:
             fields["placement_position_m"] = list(o.placement[0])
             fields["placement_quaternion"] = list(o.placement[1])
@@ -152,6 +154,7 @@ class Runner:
                 plan = self.c.plan(o.name, self._settings(o), timeout=180)
                 rec["plan_s"] = time.perf_counter() - t0
                 rec.update(status="OK", message=plan.message, triangles=st.num_triangles,
+                           gripper_name=plan.gripper_name, gripper_hash=plan.gripper_hash,
                            generated=plan.num_generated, valid=plan.num_valid,
                            best_convex=describe(next((x for x in plan.candidates if x.surface_type in (1, 2, 5)), None)),
                            best_constriction=describe(next((x for x in plan.candidates if x.surface_type in (3, 4, 6)),
@@ -235,6 +238,7 @@ class Runner:
                    failure_message=r.failure_message or ("" if r.status == S.OK else r.message),
                    message=r.message, phase_reached=PHASES[r.phase_reached] if 0 <= r.phase_reached < 10 else "?",
                    sim_time_s=r.sim_time_s, wall_time_s=r.wall_time_s, executor=r.responder,
+                   mass_model=r.mass_model, gripper_name=r.gripper_name, gripper_hash=r.gripper_hash,
                    images=self._save_images(o, cand.candidate_id, repeat, trial.snapshots), finished=utc_now())
         return rec, r
 

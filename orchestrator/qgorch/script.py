@@ -58,6 +58,35 @@ class ScriptError(ValueError):
                                                     else "a mistake") + ":\n  " + "\n  ".join(problems))
 
 
+def _gripper(c, g, base):
+    """The trial script's `gripper:` (a gripper description file, models/gripper.json format):
+    (absolute path, text). The planner and the executor validate it in full; here: that it is
+    there, JSON, of the format, and small enough for a message."""
+    if not isinstance(g, str) or not g:
+        c.note("gripper", f"must be the path of a gripper description (models/gripper.json format), got {g!r}")
+        return "", ""
+    p = os.path.abspath(os.path.join(base, os.path.expanduser(g)))
+    try:
+        with open(p, "rb") as f:
+            raw = f.read(65537)
+    except OSError as e:
+        c.note("gripper", f"cannot read {p}: {e.strerror or e}")
+        return "", ""
+    if len(raw) > 65536:
+        c.note("gripper", f"{p} is larger than 64 KiB: not a gripper description")
+        return "", ""
+    try:
+        text = raw.decode("utf-8")
+        doc = json.loads(text)
+    except (UnicodeDecodeError, ValueError) as e:
+        c.note("gripper", f"{p} is not JSON: {e}")
+        return "", ""
+    if not isinstance(doc, dict) or doc.get("format") != "quadgrasp-gripper-1":
+        c.note("gripper", f"{p} is not a gripper description (its format must be \"quadgrasp-gripper-1\")")
+        return "", ""
+    return p, text
+
+
 @dataclass
 class Selection:
     mode: str            # "best" or "top"
@@ -90,6 +119,8 @@ class Script:
     planner: dict
     objects: list = field(default_factory=list)
     text: str = ""
+    gripper_path: str = ""   # the script's gripper file ("" = each process's own)
+    gripper_json: str = ""   # its text, sent in planner_settings.gripper_json to the planner and the executor
 
     def trials(self):
         """(object, selection, repeat) in run order."""
@@ -292,7 +323,7 @@ def load_script(path, text=None):
         raise ScriptError([f"{os.path.basename(path)}: a trial script is a YAML mapping with "
                            "name, objects, ... (docs/orchestrator.md)"])
     d = c.to_py(node)
-    c.unknown(d, ("name", "seed", "planner", "trial", "select", "objects"), "")
+    c.unknown(d, ("name", "seed", "gripper", "planner", "trial", "select", "objects"), "")
     name = d.get("name", os.path.splitext(os.path.basename(path))[0])
     if not isinstance(name, str) or not _ID.match(name):
         c.note("name", f"must be 1..64 characters of [A-Za-z0-9_.-], got {name!r}")
@@ -335,7 +366,11 @@ def load_script(path, text=None):
     select = _select(c, d.get("select"), "select") or [Selection("best", KINDS["convex"], "best convex"),
                                                        Selection("best", KINDS["constriction"], "best constriction")]
     objs = d.get("objects")
-    script = Script(path=path, name=name if isinstance(name, str) else "run", seed=seed, planner=planner, text=text)
+    gripper_path, gripper_json = "", ""
+    if "gripper" in d:
+        gripper_path, gripper_json = _gripper(c, d["gripper"], os.path.dirname(path))
+    script = Script(path=path, name=name if isinstance(name, str) else "run", seed=seed, planner=planner, text=text,
+                    gripper_path=gripper_path, gripper_json=gripper_json)
     if not isinstance(objs, list) or not objs:
         c.note("objects", "must be a non-empty list of objects (- name: ..., mesh: ...)")
         objs = []

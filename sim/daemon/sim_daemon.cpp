@@ -62,6 +62,9 @@ const char* kUsage =
     "  --model-root DIR       folder mesh URIs may resolve into; repeatable (default: none,\n"
     "                         so every URI is refused)\n"
     "  --physics FILE         physics parameters (default: sim/config/physics.json's values)\n"
+    "  --gripper FILE         gripper description (models/gripper.json format; default: the built-in\n"
+    "                         one, models/gripper.json's values); a request's settings.gripper_json\n"
+    "                         takes its place for that request\n"
     "  --max-triangles N      largest mesh accepted (default 300000)\n"
     "  --queue N              trials accepted at most, the running one included, before\n"
     "                         ERROR_BUSY (default 8; 1 = refuse while busy)\n"
@@ -85,6 +88,7 @@ class Daemon {
  public:
   struct Options : qgbus::ProcessOptions {
     std::string physics_file;
+    std::string gripper_file;
   };
 
   Daemon(Options o, quadgrasp::sim::ExecutorConfig cfg, lcm::LCM& lcm)
@@ -377,9 +381,15 @@ int main(int argc, char** argv) {
   Daemon::Options o;
   const bool run = qgbus::parse_process_options(
       argc, argv, o, 10'000'000, 1000, usage_error, [&](const std::string& a, auto value) {
-        if (a != "--physics") return false;
-        o.physics_file = value();
-        return true;
+        if (a == "--physics") {
+          o.physics_file = value();
+          return true;
+        }
+        if (a == "--gripper") {
+          o.gripper_file = value();
+          return true;
+        }
+        return false;
       });
   if (!run) {
     std::cout << kUsage;
@@ -394,6 +404,11 @@ int main(int argc, char** argv) {
     if (!o.physics_file.empty()) cfg.physics = quadgrasp::sim::load_physics_config(o.physics_file);
   } catch (const std::exception& e) {
     usage_error(std::string("--physics: ") + e.what());
+  }
+  try {
+    if (!o.gripper_file.empty()) cfg.gripper = quadgrasp::load_gripper(o.gripper_file);
+  } catch (const std::exception& e) {
+    usage_error(std::string("--gripper: ") + e.what());
   }
   lcm::LCM lcm(o.url);
   if (!lcm.good()) {

@@ -233,7 +233,9 @@ quadgrasp::trial_result SimExecutor::execute(const execute_request& r, const Exe
     check_range(r.friction, 0, 5, "friction", " (0 = 0.5)");
     PlannerSettings planned;
     try {
-      planned = settings_from_message(r.settings, PlannerSettings{});
+      PlannerSettings own;
+      own.gripper = impl_->config.gripper;  // the simulator's gripper unless the request sends one
+      planned = settings_from_message(r.settings, own);
     } catch (const std::exception& e) {
       throw RequestError(Status::ERROR_BAD_REQUEST, std::string("settings: ") + e.what());
     }
@@ -453,6 +455,9 @@ quadgrasp::trial_result SimExecutor::execute(const execute_request& r, const Exe
     out.wall_time_s = wall();
     out.failure_reason = static_cast<int8_t>(res.failure_reason);
     out.failure_message = res.failure_message;
+    out.mass_model = res.mass_model;
+    out.gripper_name = gripper.name;
+    out.gripper_hash = gripper_hash(gripper);
     return out;
   } catch (const RequestError& e) {
     return fail(e.status, e.message);

@@ -14,6 +14,7 @@
 #pragma once
 
 #include "mesh/mesh.hpp"
+#include "gripper/gripper.hpp"
 #include "physics_config.hpp"
 
 #include <quadgrasp/arm_state.hpp>
@@ -38,6 +39,9 @@ struct ExecutorConfig {
   std::size_t max_objects = 16;           // cache entries kept (one per object_id and per uri file)
   int max_image_side = 2048;              // snapshot_width/height limit, px
   PhysicsConfig physics = default_physics_config();
+  /// The gripper simulated when a request's settings send none (planner_settings.gripper_json);
+  /// the request's overrides (stroke_m, pad_width_m, ...) apply on top, as in the planner.
+  GripperModel gripper = default_gripper();
 };
 
 /// Where the executor's messages go (each may be empty: not published).

@@ -64,6 +64,13 @@ void PhysicsConfig::validate(const std::string& src) const {
   nonnegative(src, "contact.rigid_damping_n_s_per_m", contact.rigid_damping_n_s_per_m);
   nonnegative(src, "contact.table_mu", contact.table_mu);
   nonnegative(src, "contact.rigid_mu", contact.rigid_mu);
+  if (contact.collision_max_triangles < 100)
+    throw PhysicsConfigError(src + ": contact.collision_max_triangles must be >= 100, got " +
+                             std::to_string(contact.collision_max_triangles));
+  nonnegative(src, "contact.collision_max_error_m", contact.collision_max_error_m);
+  if (contact.collision_max_error_m > 0.01)
+    throw PhysicsConfigError(src + ": contact.collision_max_error_m must be <= 0.01 m, got " +
+                             std::to_string(contact.collision_max_error_m));
   for (int i = 0; i < 2; ++i)
     if (pad.grid[i] < 1 || pad.grid[i] > 64)
       throw PhysicsConfigError(src + ": pad.grid[" + std::to_string(i) + "] must be in 1..64, got " +
@@ -123,7 +130,7 @@ PhysicsConfig load_physics_config(const std::string& path) {
   const json& ct = r.section(root, "contact",
                              {"max_correcting_vel_m_s", "surface_layer_m", "max_per_pair", "table_max_contacts",
                               "rigid_stiffness_n_per_m", "rigid_damping_n_s_per_m", "table_mu",
-                              "rigid_mu"});
+                              "rigid_mu", "collision_max_triangles", "collision_max_error_m"});
   c.contact.max_correcting_vel_m_s = r.number(ct, "contact.", "max_correcting_vel_m_s");
   c.contact.surface_layer_m = r.number(ct, "contact.", "surface_layer_m");
   c.contact.max_per_pair = r.integer(ct, "contact.", "max_per_pair");
@@ -132,6 +139,8 @@ PhysicsConfig load_physics_config(const std::string& path) {
   c.contact.rigid_damping_n_s_per_m = r.number(ct, "contact.", "rigid_damping_n_s_per_m");
   c.contact.table_mu = r.number(ct, "contact.", "table_mu");
   c.contact.rigid_mu = r.number(ct, "contact.", "rigid_mu");
+  c.contact.collision_max_triangles = r.integer(ct, "contact.", "collision_max_triangles");
+  c.contact.collision_max_error_m = r.number(ct, "contact.", "collision_max_error_m");
   const json& p = r.section(root, "pad", {"grid", "subsamples", "damping_time_s", "spinning_friction_m",
                                           "friction_directions", "aligned_cross_fraction"});
   {

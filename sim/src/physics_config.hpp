@@ -45,6 +45,11 @@ struct PhysicsConfig {
     double rigid_damping_n_s_per_m = 200.0;
     double table_mu = 0.5;               // object-table friction
     double rigid_mu = 0.5;               // object against the rigid finger, palm, arm
+    /// The object's collision mesh (pads, table, rigid parts): a mesh with more triangles is
+    /// simplified (meshoptimizer) towards this many, moving no surface by more than
+    /// collision_max_error_m; the full mesh stays for the mass properties and the pictures.
+    int collision_max_triangles = 12000;
+    double collision_max_error_m = 1e-4;
   } contact;
 
   struct Pad {

@@ -1,6 +1,7 @@
 #include "trial.hpp"
 
 #include "mesh/solid.hpp"
+#include "collision_mesh.hpp"
 #include "pad_sampler.hpp"
 #include "planner/planner.hpp"
 
@@ -527,14 +528,16 @@ void Trial::build_world() {
 
   // Object: body at the centre of mass, trimesh geom in O.
   const Mesh& mesh = *req_.mesh;
-  // Shells wound consistently (closed ones outwards); open shells' triangles two-sided.
-  OrientedShells oriented = orient_shells(mesh);
-  tri_vertices_.reserve(mesh.vertices.size() * 3);
-  for (const auto& v : mesh.vertices) tri_vertices_.insert(tri_vertices_.end(), {v.x(), v.y(), v.z()});
-  for (const auto& t : oriented.triangles) tri_indices_.insert(tri_indices_.end(), {t[0], t[1], t[2]});
+  // Shells wound consistently (closed ones outwards), open shells' triangles two-sided, a heavy
+  // mesh simplified for contact.
+  CollisionMesh cm = collision_mesh(mesh, cfg_.contact.collision_max_triangles, cfg_.contact.collision_max_error_m);
+  res_.collision_triangles = static_cast<int>(cm.triangles.size());
+  tri_vertices_.reserve(cm.vertices.size() * 3);
+  for (const auto& v : cm.vertices) tri_vertices_.insert(tri_vertices_.end(), {v.x(), v.y(), v.z()});
+  for (const auto& t : cm.triangles) tri_indices_.insert(tri_indices_.end(), {t[0], t[1], t[2]});
   tridata_ = dGeomTriMeshDataCreate();
   dGeomTriMeshDataBuildDouble(tridata_, tri_vertices_.data(), 3 * sizeof(double),
-                              static_cast<int>(mesh.vertices.size()), tri_indices_.data(),
+                              static_cast<int>(cm.vertices.size()), tri_indices_.data(),
                               static_cast<int>(tri_indices_.size()), 3 * sizeof(int));
   object_geom_ = dCreateTriMesh(nullptr, tridata_, nullptr, nullptr, nullptr);
   object_ = dBodyCreate(world_);
@@ -548,7 +551,7 @@ void Trial::build_world() {
   X_BO_ = Eigen::Isometry3d(Eigen::Translation3d(-mp_.com));
   dGeomSetBody(object_geom_, object_);
   set_geom_world(object_geom_, req_.X_WO);
-  sampler_ = std::make_unique<PadSampler>(mesh.vertices, std::move(oriented.triangles), std::move(oriented.two_sided));
+  sampler_ = std::make_unique<PadSampler>(std::move(cm.vertices), std::move(cm.triangles), std::move(cm.two_sided));
   // The object rests on the table until something touches it: a disabled body costs the solver
   // nothing, and ODE enables it when a contact joins it to an enabled body (sim/README.md).
   dBodyDisable(object_);

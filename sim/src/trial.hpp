@@ -193,6 +193,7 @@ struct TrialResult {
   /// The solid the mass and inertia came from: "the mesh (closed, 1 shell)", or "the convex
   /// hull (...): the mesh is open (...)" (mesh/solid.hpp).
   std::string mass_model;
+  int collision_triangles = 0;      // of the collision mesh (PhysicsConfig contact.collision_*)
   FailureReason failure_reason = FailureReason::kNone;
   std::string failure_message;
   std::string message;              // one-line summary

@@ -56,6 +56,7 @@ const char* kUsage =
     "                    (force, default 2); --no-disturb = --disturb none: lift and hold only\n"
     "  --max M           ramp end: N*m, rad or N (default: until slip or drop; tilt: pi/2 rad)\n"
     "  --physics FILE    physics config (default sim/config/physics.json)\n"
+    "  --gripper FILE    gripper description for the plan and the trial (default models/gripper.json)\n"
     "  --json PATH       write the result as JSON ('-' for stdout)\n"
     "  --side-grasp Z,R  instead of a planned candidate: a side grasp at height Z (m, O's z) of a\n"
     "                    body of radius R (m) about O's z axis, approached along +x of W, closing\n"
@@ -85,7 +86,7 @@ bool constriction(GraspSurface s) { return is_constriction(s); }
 }  // namespace
 
 int main(int argc, char** argv) {
-  std::string mesh_arg, candidate = "best", json_path, physics_path, models_dir = QG_MODELS_DIR;
+  std::string mesh_arg, candidate = "best", json_path, physics_path, gripper_path, models_dir = QG_MODELS_DIR;
   tools::ObjectOptions object_options;
   double mass = -1, mu = 0.5, grip = 0, rate = -1, max = 0;
   int runs = 5;
@@ -158,6 +159,7 @@ int main(int argc, char** argv) {
       if (!(side_r > 0)) fail("--side-grasp: the radius must be > 0");
     }
     else if (a == "--physics") physics_path = value(a);
+    else if (a == "--gripper") gripper_path = value(a);
     else if (a == "--json") json_path = value(a);
     else if (a == "--models-dir") models_dir = value(a);
     else if (a == "--bench") bench = true;
@@ -192,6 +194,8 @@ int main(int argc, char** argv) {
     PlanRequest pr;
     pr.mesh = &mesh;
     pr.settings.friction_mu = mu;
+    // One gripper for both: the plan and the trial (request_from_candidate copies it).
+    pr.settings.gripper = load_gripper(gripper_path.empty() ? models_dir + "/gripper.json" : gripper_path);
     // The lift check with the trial's own mass (the simulator's default density when none).
     pr.settings.object_mass_kg = mass_properties(mesh, TrialRequest{}.density_kg_m3, mass > 0 ? mass : 0.0).mass;
     const bool side = std::isfinite(side_z);
@@ -274,6 +278,8 @@ int main(int argc, char** argv) {
       r = run_trial(req);
       record();
     }
+    std::printf("  gripper \"%s\" (%s); collision mesh %d of %zu triangles\n", req.gripper.name.c_str(),
+                gripper_hash(req.gripper).c_str(), r.collision_triangles, mesh.triangles.size());
     std::printf("  %s\n  mass %.3f kg (inertia of %s), reason %s, phase %s, pad contacts %d+%d, torsion capacity %.4f N*m\n",
                 r.message.c_str(), r.object_mass_kg, r.mass_model.c_str(), to_string(r.failure_reason), to_string(r.phase_reached),
                 r.pad_contacts[0], r.pad_contacts[1], r.torsion_capacity_nm);
@@ -338,6 +344,9 @@ int main(int argc, char** argv) {
       j["wall_time_s"] = r.wall_time_s;
       j["object_mass_kg"] = r.object_mass_kg;
       j["mass_model"] = r.mass_model;
+      j["collision_triangles"] = r.collision_triangles;
+      j["gripper_name"] = req.gripper.name;
+      j["gripper_hash"] = gripper_hash(req.gripper);
       if (bench) {
         j["sim_rtf"] = rtf_med;  // kept at the top level too (older readers)
         j["bench"] = {{"sim_rtf", rtf_med},

@@ -7,6 +7,9 @@
 
 #include <gtest/gtest.h>
 
+#include <fstream>
+#include <iterator>
+
 #include <quadgrasp/status.hpp>
 
 #include <cmath>
@@ -301,6 +304,47 @@ TEST(Executor, AnOpenMeshRunsAndAFlatOneIsRefused) {
   EXPECT_EQ(flat.status, S::ERROR_MESH) << flat.message;
   EXPECT_NE(flat.message.find("cannot be simulated"), std::string::npos) << flat.message;
   EXPECT_NE(flat.message.find("span no volume"), std::string::npos) << flat.message;
+}
+
+TEST(Executor, TheRequestsGripperIsTheOneSimulated) {
+  const Mesh m = testutil::cylinder(0.03, 0.12);
+  execute_request r = cylinder_request(m);
+  SimExecutor ex(config());
+  Recorder rec0;
+  const trial_result narrow = ex.execute(r, rec0.sink());
+  ASSERT_EQ(narrow.status, S::OK) << narrow.message;
+  EXPECT_EQ(narrow.gripper_name, default_gripper().name);
+  EXPECT_EQ(narrow.gripper_hash, gripper_hash(default_gripper()));
+  // The same grasp with 30 mm wide pads (along the cylinder's axis in this side grasp): the
+  // gripper description in the settings, as the orchestrator sends a trial script's gripper.
+  std::ifstream in(std::string(QG_SOURCE_DIR) + "/models/gripper.json");
+  std::string text((std::istreambuf_iterator<char>(in)), std::istreambuf_iterator<char>());
+  auto set = [&text](const std::string& key, const std::string& from, const std::string& to) {
+    const auto at = text.find(key);
+    ASSERT_NE(at, std::string::npos) << key;
+    const auto v = text.find(from, at);
+    ASSERT_NE(v, std::string::npos) << from;
+    text.replace(v, from.size(), to);
+  };
+  set("\"finger\"", "\"width_m\": 0.020", "\"width_m\": 0.030");
+  set("\"pad\"", "\"width_m\": 0.020", "\"width_m\": 0.030");
+  set("\"name\"", "generic two-finger parallel gripper with flat soft pads", "wide pads");
+  r.settings.gripper_json = text;
+  Recorder rec1;
+  const trial_result wide = ex.execute(r, rec1.sink());
+  ASSERT_EQ(wide.status, S::OK) << wide.message;
+  EXPECT_EQ(wide.gripper_name, "wide pads");
+  EXPECT_NE(wide.gripper_hash, narrow.gripper_hash);
+  EXPECT_TRUE(narrow.held && wide.held) << narrow.message << " | " << wide.message;
+  // Wider pads touch more of the cylinder: more torque before slip at the same grip.
+  EXPECT_GT(wide.max_torque_sustained_nm, 1.1 * narrow.max_torque_sustained_nm)
+      << narrow.message << " | " << wide.message;
+  // A broken description is refused, naming the field.
+  r.settings.gripper_json = "{\"format\": \"quadgrasp-gripper-1\"}";
+  Recorder rec2;
+  const trial_result bad = ex.execute(r, rec2.sink());
+  EXPECT_EQ(bad.status, S::ERROR_BAD_REQUEST) << bad.message;
+  EXPECT_NE(bad.message.find("gripper_json"), std::string::npos) << bad.message;
 }
 
 TEST(Executor, UnreachableIsATrialThatRanAndFailed) {

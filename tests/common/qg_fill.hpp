@@ -118,6 +118,7 @@ inline void fill(quadgrasp::planner_settings& m, Filler& f) {
   m.grip_force_n = f.d();
   m.stress_method = quadgrasp::planner_settings::METHOD_NUMERIC_MESH;
   m.candidates = quadgrasp::planner_settings::CANDIDATES_PAPER;
+  m.gripper_json = f.s("gripper");
   m.stroke_m = f.d();
   m.pad_width_m = f.d();
   m.pad_length_m = f.d();
@@ -227,6 +228,8 @@ inline void fill(quadgrasp::grasp_plan& m, Filler& f) {
   m.num_candidates = 2;
   m.candidates.resize(2);
   for (auto& c : m.candidates) fill(c, f);
+  m.gripper_name = f.s("gripper");
+  m.gripper_hash = f.s("ghash");
 }
 
 inline void fill(quadgrasp::execute_request& m, Filler& f) {
@@ -299,6 +302,9 @@ inline void fill(quadgrasp::trial_result& m, Filler& f) {
   m.wall_time_s = f.d();
   m.failure_reason = quadgrasp::trial_result::REASON_DROPPED_HOLD;
   m.failure_message = f.s("failure");
+  m.mass_model = f.s("mass");
+  m.gripper_name = f.s("gripper");
+  m.gripper_hash = f.s("ghash");
 }
 
 inline void fill(quadgrasp::arm_state& m, Filler& f) {

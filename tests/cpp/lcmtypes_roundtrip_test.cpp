@@ -45,7 +45,7 @@ void expect_eq(const object_status& a, const object_status& b) {
 void expect_eq(const planner_settings& a, const planner_settings& b) {
   F(utime); F(num_error_levels); F(error_levels_m); F(pad_depth_m); F(friction_mu);
   F(grip_force_n); F(stress_method); F(candidates); F(stroke_m); F(pad_width_m); F(pad_length_m);
-  F(pad_stiffness_pa_m); F(max_force_n); F(max_candidates); F(seed); F(surface_types);
+  F(pad_stiffness_pa_m); F(max_force_n); F(gripper_json); F(max_candidates); F(seed); F(surface_types);
   F(include_unreachable); F(include_colliding); F(include_excluded); F(no_support_plane);
   F(support_plane_height_m); A(placement_position_m); A(placement_quaternion);
 }
@@ -74,7 +74,7 @@ void expect_eq(const grasp_plan& a, const grasp_plan& b) {
   F(generated_constriction); F(valid_ellipsoid); F(valid_cylinder); F(valid_hyperboloid);
   F(valid_constriction); F(generated_planar); F(valid_planar); F(generated_profile); F(valid_profile); F(excluded_collision); F(excluded_unreachable); F(excluded_stroke);
   F(excluded_no_contact); F(excluded_unstable); F(excluded_handfit); F(excluded_other);
-  F(num_candidates);
+  F(num_candidates); F(gripper_name); F(gripper_hash);
   ASSERT_EQ(a.candidates.size(), b.candidates.size());
   for (size_t i = 0; i < a.candidates.size(); ++i) expect_eq(a.candidates[i], b.candidates[i]);
 }
@@ -100,7 +100,7 @@ void expect_eq(const trial_result& a, const trial_result& b) {
   F(utime); F(request_id); F(sender); F(responder); F(object_id); F(candidate_id); F(status);
   F(message); F(held); F(dropped); F(slip_mm); F(slip_deg); F(max_torque_sustained_nm);
   F(contact_count); F(grip_force_n); F(phase_reached); F(sim_time_s); F(wall_time_s);
-  F(failure_reason); F(failure_message);
+  F(failure_reason); F(failure_message); F(mass_model); F(gripper_name); F(gripper_hash);
 }
 
 void expect_eq(const arm_state& a, const arm_state& b) {

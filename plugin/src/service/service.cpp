@@ -224,6 +224,17 @@ PlannerSettings settings_from_message(const quadgrasp::planner_settings& m, cons
       m.candidates != quadgrasp::planner_settings::CANDIDATES_PAPER)
     throw PlanError("planner settings: candidates must be 0 (search) or 1 (paper), got " + std::to_string(m.candidates));
   s.candidates = static_cast<CandidateMode>(m.candidates);
+  // A whole gripper description, then the overrides on top of it.
+  if (m.gripper_json.size() > 65536)
+    throw PlanError("planner settings: gripper_json is " + std::to_string(m.gripper_json.size()) +
+                    " bytes, more than a gripper description needs (at most 65536)");
+  if (!m.gripper_json.empty()) {
+    try {
+      s.gripper = parse_gripper(m.gripper_json, "planner settings: gripper_json");
+    } catch (const GripperError& e) {
+      throw PlanError(e.what());
+    }
+  }
   // Gripper overrides: a negative or non-finite value is an error, not "default".
   const std::pair<double, const char*> overrides[] = {{m.stroke_m, "stroke_m"},
                                                       {m.pad_width_m, "pad_width_m"},
@@ -716,6 +727,8 @@ quadgrasp::grasp_plan PlannerService::plan(const quadgrasp::plan_request& r) {
       g.message = result->status == PlanStatus::kNoUsableSurface ? "no usable surface: " + result->message
                                                                   : result->message;
       g.mesh_hash = result->mesh_hash;
+      g.gripper_name = settings.gripper.name;
+      g.gripper_hash = gripper_hash(settings.gripper);
       g.stage_names = result->stage_names;
       g.stage_ms = result->stage_ms;
       g.num_stages = static_cast<int8_t>(g.stage_names.size());

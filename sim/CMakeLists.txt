@@ -37,6 +37,7 @@ endfunction()
 
 qg_sim_test(physics_config_test)
 qg_sim_test(mass_properties_test)
+qg_sim_test(collision_mesh_test)
 qg_sim_test(pad_sampler_test)
 qg_sim_test(sanity_test)
 qg_sim_test(paper_test)

@@ -49,7 +49,7 @@ struct PhysicsConfig {
     /// simplified (meshoptimizer) towards this many, moving no surface by more than
     /// collision_max_error_m; the full mesh stays for the mass properties and the pictures.
     int collision_max_triangles = 12000;
-    double collision_max_error_m = 1e-4;
+    double collision_max_error_m = 2e-5;
   } contact;
 
   struct Pad {

@@ -108,6 +108,9 @@ def mesh_data(vertices, triangles):
     return m
 
 
+_CLIENT_SERIAL = itertools.count(1)
+
+
 def settings(**fields):
     """quadgrasp.planner_settings with the given fields (zero = default for the rest).
     error_levels_m=[...] also sets num_error_levels."""
@@ -131,7 +134,10 @@ class PlannerClient:
                     "pass lcm_url='memq://', or set QG_ALLOW_NETWORK=1 on a robot's own network")
         self.url = url
         self.lc = lcm.LCM(url) if url else lcm.LCM()
-        self.sender = sender or f"client-{socket.gethostname()}-{os.getpid()}-{id(self) & 0xffff:x}"
+        # Unique per client in this process: id(self) alone repeats once a collected client's
+        # memory is reused, and a new client's request ids (counted from 1) then collide with
+        # the old one's in an executor's de-duplication window (ERROR_DUPLICATE).
+        self.sender = sender or f"client-{socket.gethostname()}-{os.getpid()}-{next(_CLIENT_SERIAL)}"
         self.target = target
         self.resend_s = resend_s
         self._prefix, self._suffix = prefix, suffix

@@ -9,7 +9,8 @@
   same throughout (one pid in its heartbeats, no restart), the mass model saying which solid;
 - a custom gripper file (pads 30 mm wide) in the script reaches both processes: the plan and the
   trial name its hash, the plan differs from the default gripper's (the simulated contact of
-  one candidate under both grippers: sim/test/executor_test.cpp).
+  one candidate under both grippers: sim/test/executor_test.cpp);
+- a gripper file the simulator cannot read: exit 2 naming it.
 """
 import json
 import os
@@ -174,3 +175,15 @@ objects:
     # shoulder, may turn out of the pads at 10 N)
     assert rd["status"] == rw["status"] == "OK" and rd["reason"] != "ERROR" != rw["reason"], (rd, rw)
     assert rd["sim_time_s"] > 1 and rw["sim_time_s"] > 1, (rd, rw)
+
+
+def test_the_simulator_refuses_a_gripper_file_it_cannot_read(tmp_path):
+    sim = os.path.join(os.environ.get("QG_BUILD_DIR", os.path.join(REPO, "build")), "sim", "quadgrasp_sim")
+    bad = tmp_path / "bad.json"
+    bad.write_text('{"format": "quadgrasp-gripper-1", "name": "half"}')
+    for path, words in ((str(tmp_path / "missing.json"), "cannot open the gripper file"),
+                        (str(bad), "palm")):
+        p = subprocess.run([sim, "--gripper", path, "--instance-id", "qgtest-badgripper", "--lcm-url", "memq://"], capture_output=True,
+                           text=True, timeout=30)
+        assert p.returncode == 2, (p.returncode, p.stderr)
+        assert "--gripper" in p.stderr and words in p.stderr, p.stderr

@@ -210,6 +210,32 @@ PadContact contact_from_patches(const std::vector<QuadricPatch>& patches, const 
 PadContact contact_from_mesh(const Mesh& mesh, const PadFrame& frame, const PadSpec& pad,
                              const ContactOptions& options = {});
 
+/// A box tree over a mesh's triangles for repeated contact_from_mesh calls (a hand fit presses
+/// the same mesh hundreds of times): a call then reads only the triangles whose boxes reach into
+/// the pad's footprint column, with the same result bit for bit (a triangle the tree leaves out
+/// has all three vertices beyond one side of the column, which the plain call skips as well).
+/// The mesh must outlive the index. Thread-safe for concurrent calls.
+class MeshContactIndex {
+ public:
+  explicit MeshContactIndex(const Mesh& mesh);
+  const Mesh& mesh() const { return *mesh_; }
+  /// Appends the triangles whose boxes may meet the column {|x| <= hw, |y| <= hl, z >= zmin} of
+  /// the frame (x along u, y along v, z along n from the origin), in the tree's order.
+  void column(const PadFrame& frame, double hw, double hl, double zmin, std::vector<int>* out) const;
+
+ private:
+  struct Node {
+    Eigen::Vector3d lo, hi;
+    int left = -1, right = -1, first = 0, count = 0;
+  };
+  int build(int first, int count, std::vector<Eigen::Vector3d>& tlo, std::vector<Eigen::Vector3d>& thi);
+  const Mesh* mesh_;
+  std::vector<Node> nodes_;
+  std::vector<int> order_;
+};
+PadContact contact_from_mesh(const MeshContactIndex& index, const PadFrame& frame, const PadSpec& pad,
+                             const ContactOptions& options = {});
+
 /// The same integration from gaps given directly at the grid nodes (layout as PressureGrid;
 /// NaN = miss). For tests and for callers with their own ray caster.
 PadContact contact_from_gaps(const std::vector<double>& gaps, const PadFrame& frame,

@@ -37,6 +37,7 @@
 #include <algorithm>
 #include <array>
 #include <cmath>
+#include <cstdint>
 #include <limits>
 #include <numeric>
 #include <utility>
@@ -592,6 +593,27 @@ struct BlockX {
 // and passes them down by reference: in a shared library every access to a thread_local is a
 // __tls_get_addr call, and GCC re-derived the address inside the cell loop (at each push_back),
 // which an opaque reference returned by a non-inlined function prevents.
+// Per vertex, once per call: its pad coordinates and outcode (which sides of the column it lies
+// beyond), kept in the workspace under a call stamp so that a vertex shared by several
+// triangles is transformed once.
+struct VertexCache {
+  std::vector<Eigen::Vector3d> p;
+  std::vector<unsigned char> code;
+  std::vector<std::uint32_t> stamp;
+  std::uint32_t now = 0;
+  void start(std::size_t n) {
+    if (stamp.size() < n) {
+      p.resize(n);
+      code.resize(n);
+      stamp.assign(n, 0);
+    }
+    if (++now == 0) {  // wrapped: forget every stamp
+      std::fill(stamp.begin(), stamp.end(), 0);
+      now = 1;
+    }
+  }
+};
+
 struct Workspace {
   std::vector<double> gaps;                      // the node gaps, then their signed pressure
   std::vector<double> roots;                     // a block's roots and their tests
@@ -607,8 +629,8 @@ struct Workspace {
   std::vector<double> part_area;                 // per run, then per component
   std::vector<QuadricOnPad> patch_rays;          // contact_from_patches' quadrics
   std::vector<PatchBounds> patch_bounds;         // and their bounds
-  std::vector<Eigen::Vector3d> pv;               // mesh vertices in pad coordinates
-  std::vector<unsigned char> outcode;            // mesh vertices: outside which footprint sides
+  std::vector<int> column;                       // contact_from_mesh(index): the triangles read
+  VertexCache vertices;                          // contact_from_mesh: per vertex, in pad coordinates
 };
 
 [[gnu::noinline]] Workspace& workspace() {
@@ -1112,37 +1134,34 @@ PadContact contact_from_patches(const std::vector<QuadricPatch>& patches, const 
   return integrate_gaps(gaps, frame, pad, options, ws);
 }
 
-PadContact contact_from_mesh(const Mesh& mesh, const PadFrame& frame, const PadSpec& pad,
-                             const ContactOptions& options) {
-  validate_all(frame, pad, options);
-  Workspace& ws = workspace();
-  const GridGeom G(pad, options.grid);
-  const double zmin = -options.backoff;
-  // Vertices in pad coordinates (x along u, y along v, z along n = the gap), and an outcode
-  // per vertex: which sides of the pad's footprint column in front it lies beyond. A triangle
-  // whose three vertices share a side cannot meet a ray (the bounding-box test, for a few
-  // bit operations per triangle).
-  enum : unsigned char { kBelowX = 1, kAboveX = 2, kBelowY = 4, kAboveY = 8, kBehind = 16 };
-  const std::size_t nv = mesh.vertices.size();
-  Eigen::Vector3d* const pv = scratch(ws.pv, nv);
-  unsigned char* const outcode = scratch(ws.outcode, nv);
-  for (std::size_t i = 0; i < nv; ++i) {
-    const Eigen::Vector3d r = mesh.vertices[i] - frame.origin;
-    const Eigen::Vector3d p(r.dot(frame.u), r.dot(frame.v), r.dot(frame.n));
-    pv[i] = p;
-    outcode[i] = static_cast<unsigned char>(
-        (p.x() < -G.w / 2 ? kBelowX : 0) | (p.x() > G.w / 2 ? kAboveX : 0) |
-        (p.y() < -G.l / 2 ? kBelowY : 0) | (p.y() > G.l / 2 ? kAboveY : 0) |
-        (p.z() < zmin ? kBehind : 0));
-  }
-  double* const gaps = scratch(ws.gaps, G.nodes());
-  std::fill_n(gaps, G.nodes(), kNaN);
+namespace {
+
+// The mesh pressed by the pad: per triangle of `tris` (all when null) its vertices in pad
+// coordinates (x along u, y along v, z along n from the origin), the bounding-box test against
+// the footprint column, then Moller-Trumbore at the grid nodes it covers.
+template <class Triangles>
+void mesh_gaps(const Mesh& mesh, const Triangles& tris, const PadFrame& frame, const GridGeom& G, double zmin,
+               double* gaps, VertexCache& vc) {
   const double eps = 1e-12;
-  for (const Eigen::Vector3i& tri : mesh.triangles) {
-    if (outcode[tri[0]] & outcode[tri[1]] & outcode[tri[2]]) continue;
-    const Eigen::Vector3d& p0 = pv[tri[0]];
-    const Eigen::Vector3d& p1 = pv[tri[1]];
-    const Eigen::Vector3d& p2 = pv[tri[2]];
+  vc.start(mesh.vertices.size());
+  auto vertex = [&](int i) -> const Eigen::Vector3d& {
+    if (vc.stamp[i] != vc.now) {
+      const Eigen::Vector3d r = mesh.vertices[i] - frame.origin;
+      const Eigen::Vector3d q(r.dot(frame.u), r.dot(frame.v), r.dot(frame.n));
+      vc.p[i] = q;
+      vc.code[i] = static_cast<unsigned char>((q.x() < -G.w / 2 ? 1u : 0u) | (q.x() > G.w / 2 ? 2u : 0u) |
+                                              (q.y() < -G.l / 2 ? 4u : 0u) | (q.y() > G.l / 2 ? 8u : 0u) |
+                                              (q.z() < zmin ? 16u : 0u));
+      vc.stamp[i] = vc.now;
+    }
+    return vc.p[i];
+  };
+  for (const int f : tris) {
+    const Eigen::Vector3i& tri = mesh.triangles[f];
+    const Eigen::Vector3d& p0 = vertex(tri[0]);
+    const Eigen::Vector3d& p1 = vertex(tri[1]);
+    const Eigen::Vector3d& p2 = vertex(tri[2]);
+    if (vc.code[tri[0]] & vc.code[tri[1]] & vc.code[tri[2]]) continue;
     const double xlo = std::min({p0.x(), p1.x(), p2.x()}), xhi = std::max({p0.x(), p1.x(), p2.x()});
     const double ylo = std::min({p0.y(), p1.y(), p2.y()}), yhi = std::max({p0.y(), p1.y(), p2.y()});
     const int i0 = std::max(0, static_cast<int>(std::ceil((xlo + G.w / 2) / G.hx - 1e-9)));
@@ -1170,6 +1189,127 @@ PadContact contact_from_mesh(const Mesh& mesh, const PadFrame& frame, const PadS
         if (!(gap >= g)) g = gap;
       }
   }
+}
+
+struct AllTriangles {
+  int n;
+  struct It {
+    int i;
+    int operator*() const { return i; }
+    It& operator++() {
+      ++i;
+      return *this;
+    }
+    bool operator!=(const It& o) const { return i != o.i; }
+  };
+  It begin() const { return {0}; }
+  It end() const { return {n}; }
+};
+
+}  // namespace
+
+PadContact contact_from_mesh(const Mesh& mesh, const PadFrame& frame, const PadSpec& pad,
+                             const ContactOptions& options) {
+  validate_all(frame, pad, options);
+  Workspace& ws = workspace();
+  const GridGeom G(pad, options.grid);
+  double* const gaps = scratch(ws.gaps, G.nodes());
+  std::fill_n(gaps, G.nodes(), kNaN);
+  mesh_gaps(mesh, AllTriangles{static_cast<int>(mesh.triangles.size())}, frame, G, -options.backoff, gaps,
+            ws.vertices);
+  return integrate_gaps(gaps, frame, pad, options, ws);
+}
+
+MeshContactIndex::MeshContactIndex(const Mesh& mesh) : mesh_(&mesh) {
+  const int n = static_cast<int>(mesh.triangles.size());
+  std::vector<Eigen::Vector3d> tlo(n), thi(n);
+  order_.resize(n);
+  for (int t = 0; t < n; ++t) {
+    const Eigen::Vector3i& tri = mesh.triangles[t];
+    tlo[t] = mesh.vertices[tri[0]].cwiseMin(mesh.vertices[tri[1]]).cwiseMin(mesh.vertices[tri[2]]);
+    thi[t] = mesh.vertices[tri[0]].cwiseMax(mesh.vertices[tri[1]]).cwiseMax(mesh.vertices[tri[2]]);
+    order_[t] = t;
+  }
+  nodes_.reserve(n / 2 + 2);
+  if (n > 0) build(0, n, tlo, thi);
+}
+
+int MeshContactIndex::build(int first, int count, std::vector<Eigen::Vector3d>& tlo,
+                            std::vector<Eigen::Vector3d>& thi) {
+  const int id = static_cast<int>(nodes_.size());
+  nodes_.push_back(Node{});
+  Eigen::Vector3d lo = tlo[order_[first]], hi = thi[order_[first]];
+  for (int k = first + 1; k < first + count; ++k) {
+    lo = lo.cwiseMin(tlo[order_[k]]);
+    hi = hi.cwiseMax(thi[order_[k]]);
+  }
+  nodes_[id].lo = lo;
+  nodes_[id].hi = hi;
+  if (count <= 8) {
+    nodes_[id].first = first;
+    nodes_[id].count = count;
+    return id;
+  }
+  int axis = 0;
+  (hi - lo).maxCoeff(&axis);
+  const int mid = first + count / 2;
+  std::nth_element(order_.begin() + first, order_.begin() + mid, order_.begin() + first + count, [&](int a, int b) {
+    const double ca = tlo[a][axis] + thi[a][axis], cb = tlo[b][axis] + thi[b][axis];
+    return ca < cb || (ca == cb && a < b);
+  });
+  const int left = build(first, mid - first, tlo, thi);
+  const int right = build(mid, first + count - mid, tlo, thi);
+  nodes_[id].left = left;
+  nodes_[id].right = right;
+  return id;
+}
+
+void MeshContactIndex::column(const PadFrame& frame, double hw, double hl, double zmin, std::vector<int>* out) const {
+  const std::size_t start = out->size();  // (the order is the tree's: the nearest hit does not depend on it)
+  if (nodes_.empty()) return;
+  int stack[128];
+  int top = 0;
+  stack[top++] = 0;
+  while (top > 0) {
+    const Node& nd = nodes_[stack[--top]];
+    // The box in pad coordinates: its centre and half extents along u, v, n (a box of the
+    // same corners' bounds); outside the column when beyond one of its sides.
+    const Eigen::Vector3d c = 0.5 * (nd.lo + nd.hi) - frame.origin, h = 0.5 * (nd.hi - nd.lo);
+    const double cx = c.dot(frame.u), cy = c.dot(frame.v), cz = c.dot(frame.n);
+    const double ex = h.dot(frame.u.cwiseAbs()), ey = h.dot(frame.v.cwiseAbs()), ez = h.dot(frame.n.cwiseAbs());
+    // (with a margin for rounding: the per-triangle test decides exactly)
+    const double m = 1e-9 * (1.0 + h.norm() + c.norm());
+    if (cx - ex > hw + m || cx + ex < -hw - m || cy - ey > hl + m || cy + ey < -hl - m || cz + ez < zmin - m)
+      continue;
+    if (nd.left < 0) {
+      out->insert(out->end(), order_.begin() + nd.first, order_.begin() + nd.first + nd.count);
+    } else if (top + 2 <= 128) {
+      stack[top++] = nd.right;
+      stack[top++] = nd.left;
+    } else {  // deeper than any median split of 2^31 triangles: take the whole subtree
+      std::vector<int> sub{nd.left, nd.right};
+      while (!sub.empty()) {
+        const Node& s = nodes_[sub.back()];
+        sub.pop_back();
+        if (s.left < 0) out->insert(out->end(), order_.begin() + s.first, order_.begin() + s.first + s.count);
+        else sub.insert(sub.end(), {s.left, s.right});
+      }
+    }
+  }
+  (void)start;
+}
+
+PadContact contact_from_mesh(const MeshContactIndex& index, const PadFrame& frame, const PadSpec& pad,
+                             const ContactOptions& options) {
+  validate_all(frame, pad, options);
+  Workspace& ws = workspace();
+  const GridGeom G(pad, options.grid);
+  double* const gaps = scratch(ws.gaps, G.nodes());
+  std::fill_n(gaps, G.nodes(), kNaN);
+  std::vector<int>& tris = ws.column;
+  tris.clear();
+  index.column(frame, G.w / 2, G.l / 2, -options.backoff, &tris);
+  mesh_gaps(index.mesh(), tris, frame, G, -options.backoff, gaps, ws.vertices);
   return integrate_gaps(gaps, frame, pad, options, ws);
 }
 

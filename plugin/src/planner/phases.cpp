@@ -169,6 +169,7 @@ Generated generate(const Mesh& mesh, const PlannerSettings& S, const ObjectData&
 PlanContext::PlanContext(const Mesh& mesh_, const PlannerSettings& settings, const ObjectData& obj_, Generated gen_,
                          const Eigen::Vector3d& plane_p_, const Eigen::Vector3d& plane_n_)
     : mesh(mesh_),
+      mesh_index(mesh_),
       S(settings),
       G(settings.gripper),
       pad{settings.gripper.pad.width_m, settings.gripper.pad.length_m},
@@ -479,7 +480,7 @@ std::optional<Exclusion> fit_and_evaluate(const PlanContext& ctx, Item& it) {
   // search (a short neck between a cap and a shoulder is no quadric a pad's size across).
   const bool on_mesh = pc.surface == GraspSurface::kProfile;
   hobj.press = [&](const PadFrame& f) {
-    return on_mesh ? contact_from_mesh(ctx.mesh, f, ctx.pad, ctx.fit_opts) : ctx.press(it, f, ctx.fit_opts);
+    return on_mesh ? contact_from_mesh(ctx.mesh_index, f, ctx.pad, ctx.fit_opts) : ctx.press(it, f, ctx.fit_opts);
   };
   if (!on_mesh)
     hobj.normal = [&](const Eigen::Vector3d& p) { return Eigen::Vector3d(quadric_at(it, p).gradient(p).normalized()); };
@@ -523,7 +524,7 @@ std::optional<Exclusion> fit_and_evaluate(const PlanContext& ctx, Item& it) {
     // A planar pair's final contact is the mesh's own: the flat face as it is under the pad
     // (its planes' patches are only bounded by the overlap's rectangle).
     PadContact pcon = S.stress_method == StressMethod::kNumericMesh || pc.surface == GraspSurface::kPlanar || on_mesh
-                          ? contact_from_mesh(ctx.mesh, f, ctx.pad, co)
+                          ? contact_from_mesh(ctx.mesh_index, f, ctx.pad, co)
                           : ctx.press(it, f, co);
     if (pcon.status != ContactStatus::kOk) {
       contact_ok = false;
@@ -621,7 +622,7 @@ void postcheck(const PlanContext& ctx, Item& it) {
     int worst_pad = 0;
     for (int i = 0; i < 2; ++i) {
       const PadFrame f = pad_frame(pc.X_OG, pc.opening, i);
-      const PadContact m = contact_from_mesh(ctx.mesh, f, ctx.pad, mo);
+      const PadContact m = contact_from_mesh(ctx.mesh_index, f, ctx.pad, mo);
       const double gq = 0.5 * (pc.opening - pc.contact_width);  // the model's first-touch gap
       const double d = m.status == ContactStatus::kOk ? std::abs(m.gap_min - gq) : INFINITY;
       if (d > worst) {

@@ -137,6 +137,7 @@ class PlanContext {
               const Eigen::Vector3d& plane_p, const Eigen::Vector3d& plane_n);
 
   const Mesh& mesh;
+  const MeshContactIndex mesh_index;  // the pads pressed on the mesh itself (width-profile grasps)
   const PlannerSettings& S;
   const GripperModel& G;
   const PadSpec pad;

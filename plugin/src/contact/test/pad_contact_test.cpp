@@ -14,6 +14,7 @@
 
 #include <cmath>
 #include <cstdio>
+#include <cstring>
 #include <functional>
 #include <random>
 
@@ -266,6 +267,55 @@ TEST(PadContact, ConstrictionOfTwoSpheresHasTwoRegionsAndMatchesTheMesh) {
   EXPECT_EQ(pm.regions, 2);
   EXPECT_LT(rel(pm.e_n, pc.e_n), 1e-3);
   EXPECT_LT(rel(pm.area, pc.area), 1e-3);
+}
+
+TEST(PadContact, TheMeshIndexGivesThePlainResultBitForBit) {
+  // Pads near the surface of two bundled meshes at random poses, facing it more or less: the
+  // indexed call reads few triangles and gives exactly what the plain call gives.
+  std::mt19937 rng(7);
+  std::uniform_real_distribution<double> U(-1.0, 1.0);
+  const PadSpec pad{0.02, 0.03};
+  ContactOptions o;
+  o.grid = 24;
+  o.depth = 0.002;
+  for (const char* name : {"duck", "pet_bottle_2"}) {
+    const Mesh mesh = load_mesh(std::string(QG_SOURCE_DIR) + "/models/objects/" + name + ".ply");
+    const MeshContactIndex index(mesh);
+    std::vector<int> col;
+    std::size_t read = 0;
+    int contacts = 0;
+    for (int k = 0; k < 300; ++k) {
+      const std::size_t vi = static_cast<std::size_t>(std::abs(U(rng)) * (mesh.vertices.size() - 1));
+      Eigen::Vector3d n = -(mesh.vertex_normals[vi] + 0.4 * Eigen::Vector3d(U(rng), U(rng), U(rng))).normalized();
+      Eigen::Vector3d u = n.unitOrthogonal();
+      u = Eigen::AngleAxisd(M_PI * U(rng), n) * u;
+      PadFrame f;
+      f.n = n;
+      f.u = u;
+      f.v = n.cross(u);
+      f.origin = mesh.vertices[vi] - (0.004 * U(rng) + 0.001) * n + 0.005 * (U(rng) * u + U(rng) * f.v);
+      const PadContact a = contact_from_mesh(mesh, f, pad, o);
+      const PadContact b = contact_from_mesh(index, f, pad, o);
+      ASSERT_EQ(a.status, b.status) << name << " " << k;
+      contacts += a.status == ContactStatus::kOk;
+      auto same = [](double x, double y) { return std::memcmp(&x, &y, sizeof x) == 0; };
+      ASSERT_TRUE(same(a.area, b.area) && same(a.force, b.force) && same(a.e_n, b.e_n) &&
+                  same(a.gap_min, b.gap_min))
+          << name << " " << k << ": " << a.e_n << " vs " << b.e_n;
+      ASSERT_EQ(a.misses, b.misses);
+      ASSERT_EQ(a.regions, b.regions);
+      ASSERT_EQ(a.grid.pressure.size(), b.grid.pressure.size());
+      ASSERT_EQ(0, std::memcmp(a.grid.pressure.data(), b.grid.pressure.data(), sizeof(double) * a.grid.pressure.size()));
+      col.clear();
+      index.column(f, pad.width / 2, pad.length / 2, -o.backoff, &col);
+      read += col.size();
+    }
+    const double frac = static_cast<double>(read) / (300.0 * mesh.triangles.size());
+    std::printf("  %s: %d of 300 poses in contact; the index read %.1f %% of the triangles per call\n", name,
+                contacts, 100 * frac);
+    EXPECT_GT(contacts, 100) << name;
+    EXPECT_LT(frac, 0.25) << name;
+  }
 }
 
 TEST(PadContact, PatchesReproduceQuadricAndConstrictionAndHonourTheirBounds) {

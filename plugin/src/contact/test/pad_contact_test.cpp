@@ -112,6 +112,107 @@ TEST(PadContact, ExactQuadraticFieldMatchesReferenceAtSecondOrder) {
   }
 }
 
+TEST(PadContact, FirstTouchBetweenGridNodesIsRefined) {
+  // The nearest point of the surface put between grid nodes (issue 16, item 1: every other
+  // gap_min assertion has it on a node). On a paraboloid the gap is exactly quadratic in the pad
+  // plane, so the refinement must give the true first touch to rounding; on a sphere to second
+  // order. Without the refinement (the nearest node's gap) the error is ku d^2 / 2 for a node
+  // d away: 2-3 um here, far above the tolerances.
+  const PadSpec pad{0.02, 0.03};
+  ContactOptions o;
+  o.grid = 24;
+  const double hx = pad.width / o.grid, hy = pad.length / o.grid;
+  const double z0 = 0.003;
+  for (const auto& [fx, fy] : {std::pair{0.5, 0.5}, {0.31, 0.0}, {0.0, 0.77}, {0.43, 0.21}, {2.37, -3.6}}) {
+    const double dx = fx * hx, dy = fy * hy;  // the touch point in pad coordinates
+    PadFrame f = pad_below(z0);
+    f.origin -= Vector3d(dx, dy, 0);  // the pad moved so that the apex lies at (dx, dy)
+    const double ku = 1 / 0.03, kv = 1 / 0.05;
+    const PadContact pq = contact_from_quadric(height_quadric(ku, kv), f, pad, o);
+    ASSERT_EQ(pq.status, ContactStatus::kOk);
+    // The nearest node's gap, for scale: what an unrefined first touch would report.
+    const double ex = std::abs(dx / hx - std::round(dx / hx)) * hx, ey = std::abs(dy / hy - std::round(dy / hy)) * hy;
+    const double node_error = 0.5 * (ku * ex * ex + kv * ey * ey);
+    std::printf("  paraboloid touch at (%.2f, %.2f) cells: gap_min - z0 = %.2e (nearest node %.2e)\n", fx, fy,
+                pq.gap_min - z0, node_error);
+    EXPECT_NEAR(pq.gap_min, z0, 1e-12) << fx << " " << fy;
+    // A sphere of radius 25 mm, its nearest point between nodes: g(x, y) = c - sqrt(R^2 - r^2).
+    const double R = 0.025;
+    PadFrame fs = pad_below(z0);
+    fs.origin = Vector3d(-dx, -dy, -R - z0);
+    const PadContact ps = contact_from_quadric(sphere_quadric(Vector3d::Zero(), R), fs, pad, o);
+    ASSERT_EQ(ps.status, ContactStatus::kOk);
+    EXPECT_NEAR(ps.gap_min, z0, 2e-8) << "sphere " << fx << " " << fy;
+    if (node_error > 1e-6) {
+      EXPECT_GT(node_error, 50 * std::abs(ps.gap_min - z0)) << fx << " " << fy;
+    }
+  }
+}
+
+TEST(PadContact, SphereAgainstAnIndependentQuadrature) {
+  // An independent formulation (issue 16, item 1): the gap of a sphere under the pad in closed
+  // form at the centres of a 600 x 900 grid of small cells, pressure k max(0, depth - gap)
+  // (the first touch found by the same closed form), summed cell by cell; no code of the
+  // library's ray caster, cell integrals or refinement.
+  const PadSpec pad{0.02, 0.03};
+  ContactOptions o;
+  o.grid = 48;
+  o.depth = 0.002;
+  const double R = 0.025, k = o.stiffness;
+  for (const Vector3d& off : {Vector3d(0, 0, 0), Vector3d(0.0031, -0.0047, 0), Vector3d(0.009, 0.0, 0)}) {
+    PadFrame f = pad_below(0.004);
+    f.origin = Vector3d(off.x(), off.y(), -R - 0.004);
+    const PadContact pc = contact_from_quadric(sphere_quadric(Vector3d::Zero(), R), f, pad, o);
+    ASSERT_EQ(pc.status, ContactStatus::kOk);
+    // Closed form: a point (x, y) of the pad (pad coordinates = world x, y minus the origin's)
+    // sees the sphere at height -sqrt(R^2 - rho^2); gap = that - (pad z).
+    const int nx = 600, ny = 900;
+    const double cx = pad.width / nx, cy = pad.length / ny;
+    std::vector<double> gap(static_cast<std::size_t>(nx) * ny, INFINITY);
+    for (int j = 0; j < ny; ++j)
+      for (int i = 0; i < nx; ++i) {
+        const double x = -pad.width / 2 + (i + 0.5) * cx + f.origin.x(), y = -pad.length / 2 + (j + 0.5) * cy + f.origin.y();
+        const double rho2 = x * x + y * y;
+        if (rho2 >= R * R) continue;
+        const double g = -std::sqrt(R * R - rho2) - f.origin.z();
+        gap[static_cast<std::size_t>(j) * nx + i] = g;
+      }
+    // The true first touch: the sphere's point nearest the pad plane within the footprint.
+    const double px = std::clamp(-f.origin.x(), -pad.width / 2, pad.width / 2) + f.origin.x();
+    const double py = std::clamp(-f.origin.y(), -pad.length / 2, pad.length / 2) + f.origin.y();
+    const double g_true = -std::sqrt(R * R - px * px - py * py) - f.origin.z();
+    double force = 0, area = 0, mx = 0, my = 0;
+    for (int j = 0; j < ny; ++j)
+      for (int i = 0; i < nx; ++i) {
+        const double pen = o.depth - (gap[static_cast<std::size_t>(j) * nx + i] - g_true);
+        if (!(pen > 0)) continue;
+        const double s = k * pen * cx * cy;
+        force += s;
+        area += cx * cy;
+        mx += s * (-pad.width / 2 + (i + 0.5) * cx);
+        my += s * (-pad.length / 2 + (j + 0.5) * cy);
+      }
+    const Eigen::Vector2d c(mx / force, my / force);
+    double en = 0;
+    for (int j = 0; j < ny; ++j)
+      for (int i = 0; i < nx; ++i) {
+        const double pen = o.depth - (gap[static_cast<std::size_t>(j) * nx + i] - g_true);
+        if (!(pen > 0)) continue;
+        const Eigen::Vector2d r(-pad.width / 2 + (i + 0.5) * cx, -pad.length / 2 + (j + 0.5) * cy);
+        en += k * pen * cx * cy * (r - c).norm();
+      }
+    en /= force;
+    std::printf("  sphere offset (%.1f, %.1f) mm: gap_min - true %.1e m; relative: area %.1e, force %.1e, e_n %.1e\n",
+                1e3 * off.x(), 1e3 * off.y(), pc.gap_min - g_true, rel(pc.area, area), rel(pc.force, force),
+                rel(pc.e_n, en));
+    EXPECT_NEAR(pc.gap_min, g_true, 1e-7);
+    EXPECT_LT(rel(pc.area, area), 5e-3);
+    EXPECT_LT(rel(pc.force, force), 5e-3);
+    EXPECT_LT(rel(pc.e_n, en), 5e-3);
+    EXPECT_LT((pc.centroid_P - c).norm(), 2e-5);
+  }
+}
+
 TEST(PadContact, UniformPressureOnAPlaneIsExact) {
   const PadSpec pad{0.02, 0.04};
   ContactOptions o;

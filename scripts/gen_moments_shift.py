@@ -7,9 +7,23 @@
   plugin/src/quadric/ldlt9.inc           an unrolled LDL^T of a symmetric 9x9 (positive-
                                          definiteness test and solves of the certified fit).
 Run it after changing the monomial order in moments.cpp (degree, then a descending, then b
-descending) or the order of p in fit.cpp."""
+descending) or the order of p in fit.cpp.
+
+With --check it writes nothing and exits 1 when a committed .inc file differs from what this
+script generates (CTest generated_code_current), naming the file."""
+import sys
 from math import comb
 from pathlib import Path
+
+CHECK = "--check" in sys.argv[1:]
+stale = []
+
+
+def emit(out, code):
+    if not CHECK:
+        emit(out, code)
+    elif not out.exists() or out.read_text() != code:
+        stale.append(str(out))
 
 exps = [(a, b, d - a - b) for d in range(5) for a in range(d, -1, -1) for b in range(d - a, -1, -1)]
 idx = {e: i for i, e in enumerate(exps)}
@@ -33,8 +47,8 @@ code = (
     + "\n".join(lines) + "\n}\n"
 )
 out = Path(__file__).resolve().parent.parent / "plugin/src/quadric/moments_shift.inc"
-out.write_text(code)
-print(f"wrote {out}")
+emit(out, code)
+CHECK or print(f"wrote {out}")
 
 # p = [x^2 y^2 z^2 xy yz zx x y z 1] (fit.cpp's kExp).
 P = [(2, 0, 0), (0, 2, 0), (0, 0, 2), (1, 1, 0), (0, 1, 1), (1, 0, 1), (1, 0, 0), (0, 1, 0), (0, 0, 1)]
@@ -65,8 +79,8 @@ code = (
     + "\n" + "".join(f"  mq[{i}] = q{i};\n" for i in range(9)) + "}\n"
 )
 out = Path(__file__).resolve().parent.parent / "plugin/src/quadric/taubin_matrices.inc"
-out.write_text(code)
-print(f"wrote {out}")
+emit(out, code)
+CHECK or print(f"wrote {out}")
 
 # Unrolled LDL^T (no pivoting) of a symmetric 9x9: false unless every pivot is positive.
 lines = []
@@ -101,5 +115,10 @@ code += (
     + "\n".join(lines) + "\n}\n"
 )
 out = Path(__file__).resolve().parent.parent / "plugin/src/quadric/ldlt9.inc"
-out.write_text(code)
-print(f"wrote {out}")
+emit(out, code)
+CHECK or print(f"wrote {out}")
+
+if CHECK:
+    if stale:
+        sys.exit("gen_moments_shift.py: out of date (run scripts/gen_moments_shift.py): " + ", ".join(stale))
+    print("gen_moments_shift.py: the 3 generated .inc files are current")

@@ -40,6 +40,10 @@ set_tests_properties(bus_crossprocess PROPERTIES ENVIRONMENT "${_qg_py_env}" TIM
 
 # The bundled models: closed, manifold, sizes and constrictions as the manifest says, and the
 # generator reproduces the committed files byte for byte.
+# The generated straight-line code of the quadric stage (.inc) is what its generator writes now.
+add_test(NAME generated_code_current
+  COMMAND ${QG_PYTHON} "${PROJECT_SOURCE_DIR}/scripts/gen_moments_shift.py" --check)
+
 add_test(NAME models_python
   COMMAND ${_qg_pytest} "${PROJECT_SOURCE_DIR}/models/test_models.py")
 set_tests_properties(models_python PROPERTIES ENVIRONMENT "${_qg_py_env}" TIMEOUT 300)

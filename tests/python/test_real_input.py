@@ -141,3 +141,45 @@ def test_script_objects_take_up_and_bundled_real_names(tmp_path):
     with pytest.raises(ScriptError) as e:
         load_script(script(tmp_path, "  - mesh: real/nonesuch\n"))
     assert "objects[0].mesh: no such file" in str(e.value) and "real/vase2" in str(e.value)
+
+
+def write_3mf(path, verts, tris, unit="millimeter"):
+    """A minimal 3MF package (3MF Consortium core specification 1.x: an OPC zip with one model
+    part): one object, one build item."""
+    import zipfile
+    v = "".join(f'<vertex x="{x}" y="{y}" z="{z}"/>' for x, y, z in verts)
+    t = "".join(f'<triangle v1="{a}" v2="{b}" v3="{c}"/>' for a, b, c in tris)
+    model = ('<?xml version="1.0" encoding="UTF-8"?>'
+             f'<model unit="{unit}" xml:lang="en-US" '
+             'xmlns="http://schemas.microsoft.com/3dmanufacturing/core/2015/02">'
+             f'<resources><object id="1" type="model"><mesh><vertices>{v}</vertices><triangles>{t}</triangles>'
+             '</mesh></object></resources><build><item objectid="1"/></build></model>')
+    types = ('<?xml version="1.0" encoding="UTF-8"?>'
+             '<Types xmlns="http://schemas.openxmlformats.org/package/2006/content-types">'
+             '<Default Extension="rels" ContentType="application/vnd.openxmlformats-package.relationships+xml"/>'
+             '<Default Extension="model" ContentType="application/vnd.ms-package.3dmanufacturing-3dmodel+xml"/>'
+             '</Types>')
+    rels = ('<?xml version="1.0" encoding="UTF-8"?>'
+            '<Relationships xmlns="http://schemas.openxmlformats.org/package/2006/relationships">'
+            '<Relationship Target="/3D/3dmodel.model" Id="rel0" '
+            'Type="http://schemas.microsoft.com/3dmanufacturing/2013/01/3dmodel"/></Relationships>')
+    with zipfile.ZipFile(path, "w", zipfile.ZIP_DEFLATED) as z:
+        z.writestr("[Content_Types].xml", types)
+        z.writestr("_rels/.rels", rels)
+        z.writestr("3D/3dmodel.model", model)
+
+
+def test_a_3mf_file_plans_like_the_same_mesh_as_obj(tmp_path):
+    # A 50 x 50 x 100 mm box (3MF's default unit is the millimetre), as 3MF and as OBJ.
+    verts = [(x, y, z) for z in (0, 100) for y in (0, 50) for x in (0, 50)]
+    tris = [(0, 2, 1), (1, 2, 3), (4, 5, 6), (5, 7, 6), (0, 1, 4), (1, 5, 4), (2, 6, 3), (3, 6, 7), (0, 4, 2),
+            (2, 4, 6), (1, 3, 5), (3, 7, 5)]
+    write_3mf(tmp_path / "box.3mf", verts, tris)
+    (tmp_path / "box.obj").write_text("".join(f"v {x} {y} {z}\n" for x, y, z in verts) +
+                                      "".join(f"f {a + 1} {b + 1} {c + 1}\n" for a, b, c in tris))
+    a = plan_json(tmp_path / "box.3mf", "--scale", "0.001")[0][0]
+    b = plan_json(tmp_path / "box.obj", "--scale", "0.001")[0][0]
+    assert a["status"] == "ok" and a["triangles"] == 12, a
+    assert a["valid"]["planar"] > 0, a["valid"]  # the box's parallel faces
+    for k in ("generated", "valid", "mesh_hash", "com_m"):
+        assert a[k] == b[k], (k, a[k], b[k])

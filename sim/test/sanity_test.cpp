@@ -88,6 +88,24 @@ TEST(Sanity, SustainedTorqueMatchesTheContactsTorsionalCapacity) {
   EXPECT_NEAR(r.max_disturbance_sustained, r.torsion_capacity_nm, 0.25 * r.torsion_capacity_nm);
 }
 
+TEST(Sanity, APullSlipsWhenWeightAndPullExceedTheFriction) {
+  // The force disturbance (a downward pull on the object, ramped): with two pads pressing F
+  // each and friction mu, the grasp carries 2 mu F along the closing plane; less the weight m g,
+  // that is the pull it sustains before slip (Coulomb: 2 x 0.5 x 30 N - 0.3 kg g = 27.1 N).
+  const Mesh m = testutil::cylinder(0.03, 0.12);
+  TrialRequest q = testutil::side_grasp(m, 0.03, 0.06, 0.3);
+  q.settings.grip_force_n = 30.0;
+  q.settings.disturb = Disturbance::kForce;
+  q.settings.disturb_rate = 10.0;  // N/s
+  const TrialResult r = run_trial(q);
+  print("cylinder 30 N, pull", r);
+  ASSERT_TRUE(r.held) << r.message;
+  EXPECT_TRUE(r.slipped || r.dropped) << r.message;
+  const double expected = 2 * q.friction_mu * r.grip_force_n - q.mass_kg * 9.81;
+  EXPECT_NEAR(r.max_disturbance_sustained, expected, 0.1 * expected) << r.message;
+  EXPECT_NE(r.message.find(" N ("), std::string::npos) << r.message;  // newtons, not N*m
+}
+
 TEST(Sanity, GripDoesNotDependOnTessellation) {
   const Mesh coarse = testutil::cylinder(0.03, 0.12, 32);
   const Mesh fine = testutil::cylinder(0.03, 0.12, 256);

@@ -44,6 +44,13 @@ set_tests_properties(bus_crossprocess PROPERTIES ENVIRONMENT "${_qg_py_env}" TIM
 add_test(NAME generated_code_current
   COMMAND ${QG_PYTHON} "${PROJECT_SOURCE_DIR}/scripts/gen_moments_shift.py" --check)
 
+# The docs' tables (planning.md, real_objects.md) state what the current build does.
+add_test(NAME docs_current
+  COMMAND ${_qg_pytest} "${CMAKE_CURRENT_SOURCE_DIR}/python/test_docs_current.py")
+set_tests_properties(docs_current PROPERTIES
+  ENVIRONMENT "PYTHONDONTWRITEBYTECODE=1;QG_SOURCE_DIR=${PROJECT_SOURCE_DIR};QG_BUILD_DIR=${PROJECT_BINARY_DIR}"
+  TIMEOUT 600)
+
 add_test(NAME models_python
   COMMAND ${_qg_pytest} "${PROJECT_SOURCE_DIR}/models/test_models.py")
 set_tests_properties(models_python PROPERTIES ENVIRONMENT "${_qg_py_env}" TIMEOUT 300)

@@ -101,13 +101,19 @@ def _latest_run(out, name):
     return os.path.join(out, runs[-1]) if runs else None
 
 
-def cmd_trial(args, raw_argv, script_path=None):
+def cmd_trial(args, raw_argv, script_path=None, only=None):
     from .script import ScriptError, load_script
     path = script_path or args.file
     try:
         script = load_script(path)
     except ScriptError as e:
         _die(str(e))
+    if only:
+        names = [o.name for o in script.objects]
+        unknown = [n for n in only if n not in names]
+        if unknown:
+            _die(f"--objects: {', '.join(unknown)} not in the script (its objects: {', '.join(names)})")
+        script.objects = [o for o in script.objects if o.name in only]
     url, own = _bus_context(args, raw_argv)
     from . import runner as rn
     from .client import PlannerClient
@@ -185,7 +191,8 @@ def _finish_report(run_dir, interrupted=False):
 
 def cmd_demo(args, raw_argv):
     here = os.path.join(os.path.dirname(__file__), "data", "demo.yaml")
-    return cmd_trial(args, raw_argv, script_path=here)
+    only = [x for x in (args.objects or "").split(",") if x]
+    return cmd_trial(args, raw_argv, script_path=here, only=only)
 
 
 def cmd_report(args, raw_argv):
@@ -445,6 +452,7 @@ def build_parser():
 
     p = sub.add_parser("demo", help="the bundled trial script: best convex vs best constriction on the nine objects")
     run_opts(p)
+    p.add_argument("--objects", help="comma-separated names: only these of the nine (e.g. duck,tokkuri)")
     p = sub.add_parser("trial", help="run a trial script (YAML)")
     p.add_argument("file")
     run_opts(p)

@@ -427,3 +427,32 @@ def test_plan_takes_bundled_names_with_their_manifests(tmp_path):
     r = quadgrasp("plan", "real/nonesuch", "--out", str(tmp_path))
     assert r.returncode == 2 and "no such mesh file or bundled object: real/nonesuch (bundled: " in r.stderr
     assert "real/vase2" in r.stderr
+
+
+def test_demo_on_two_objects_and_report_rewrites_its_page(tmp_path):
+    """`quadgrasp demo` (the bundled demo.yaml) on two of its objects, then `quadgrasp report`
+    on the run folder (issue 16 item 7)."""
+    from qgorch.script import load_script
+    demo = load_script(os.path.join(REPO, "orchestrator", "qgorch", "data", "demo.yaml"))
+    assert [o.name for o in demo.objects] == ["bowl", "pet_bottle_1", "duck", "teapot", "cat", "pet_bottle_2",
+                                             "tokkuri", "salt_shaker", "squeeze_bottle"]
+    bad = quadgrasp("demo", "--objects", "duck,nonesuch", "--run", str(tmp_path / "bad"))
+    assert bad.returncode == 2 and "nonesuch not in the script" in bad.stderr, bad.stderr
+    run = str(tmp_path / "run")
+    p = quadgrasp("demo", "--objects", "duck,tokkuri", "--run", run)
+    assert p.returncode == 0, p.stdout + p.stderr
+    res = records(run)
+    assert [r["key"].split("/")[0] for r in res] == ["duck", "duck", "tokkuri", "tokkuri"], res
+    for r in res:
+        assert r["status"] == "OK" and r["held"], r  # the demo's 10 N grasps of both hold (docs/sim.md)
+        assert r["torque_sustained_nm"] > 0.01, r
+    assert "4 trials" in p.stdout
+    page = os.path.join(run, "report.html")
+    assert os.path.isfile(page)
+    os.remove(page)
+    rep = quadgrasp("report", run)
+    assert rep.returncode == 0, rep.stdout + rep.stderr
+    assert os.path.isfile(page) and "4 trials" in rep.stdout, rep.stdout
+    assert "tokkuri" in open(page).read()
+    nothing = quadgrasp("report", str(tmp_path))
+    assert nothing.returncode == 2 and "not a run folder" in nothing.stderr, nothing.stderr

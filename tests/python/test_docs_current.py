@@ -2,7 +2,9 @@
 issue 16, items 4 and 7): docs/planning.md (scripts/plan_table.py: the nine bundled objects, the
 search and the paper's patterns, and the paper's claim object by object: where the constriction
 grasp outranks the convex one and where it does not) and docs/real_objects.md
-(scripts/real_table.py --no-images: the 27 real meshes, their expectations, the known gaps) are
+(scripts/real_table.py --no-images: the 27 real meshes, their expectations, the known gaps) and
+docs/sim.md (scripts/sim_table.py: the simulated trials of the bundled objects' best convex and
+constriction grasps, and what they say about the paper's claim) are
 regenerated from the build and compared with the committed pages, plan times aside. A change
 that moves a claim (an object that stops, or starts, ranking its constriction grasp first) fails
 here until the page is regenerated, so the docs never state an outcome the code no longer has.
@@ -26,6 +28,7 @@ def normalised(text):
         if not line.strip() or re.match(r"!\[.*contact sheet\]\(images/", line):
             continue
         line = re.sub(r"\b\d+(\.\d+)? ms\b", "<t> ms", line)
+        line = re.sub(r"^Generated in \d+ s\.$", "Generated in <t> s.", line)
         if line.startswith("Plan time (ms)"):
             line = "Plan time (ms): <t>"
         if line.startswith("|") and re.search(r"\| \d+ \|$", line):
@@ -34,10 +37,10 @@ def normalised(text):
     return out
 
 
-def check(script, page, tmp_path, *extra):
+def check(script, page, tmp_path, *extra, tool=("--plan", "plugin/tools/quadgrasp_plan")):
     out = tmp_path / page.name
-    p = subprocess.run([sys.executable, str(ROOT / "scripts" / script), "--plan",
-                        str(BUILD / "plugin" / "tools" / "quadgrasp_plan"), "--out", str(out), *extra],
+    p = subprocess.run([sys.executable, str(ROOT / "scripts" / script), tool[0], str(BUILD / tool[1]),
+                        "--out", str(out), *extra],
                        capture_output=True, text=True, timeout=600)
     assert p.returncode == 0, p.stdout + p.stderr
     want, got = normalised(page.read_text()), normalised(out.read_text())
@@ -52,3 +55,8 @@ def test_planning_page_states_what_the_planner_does(tmp_path):
 
 def test_real_objects_page_states_what_the_planner_does(tmp_path):
     check("real_table.py", ROOT / "docs" / "real_objects.md", tmp_path, "--no-images")
+
+
+def test_sim_page_states_what_the_simulator_does(tmp_path):
+    # The simulator is deterministic (sim/README.md): the same build gives the same trials.
+    check("sim_table.py", ROOT / "docs" / "sim.md", tmp_path, tool=("--trial", "sim/quadgrasp_sim_trial"))

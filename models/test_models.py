@@ -56,6 +56,12 @@ def test_mesh_passes_self_check(entry):
     assert V.dtype == np.float64 and F.shape[1] == 3
     assert gen.check_mesh(V, F) == []
     assert entry["closed"] is True
+    # The same claims by another implementation than the generator's own checker (trimesh):
+    # closed, consistently wound, facing outwards.
+    import trimesh
+    m = trimesh.Trimesh(V, F, process=False)
+    assert m.is_watertight and m.is_winding_consistent, entry["name"]
+    assert m.volume > 0, entry["name"]
 
 
 @pytest.mark.parametrize("entry", MANIFEST, ids=IDS)
@@ -74,6 +80,12 @@ def test_counts_dimensions_and_placement(entry):
     st = gen.mesh_stats(V, F)
     assert st["genus"] == entry["genus"]
     assert abs(st["volume_m3"] - entry["volume_m3"]) <= 1e-5 * entry["volume_m3"]
+    # The manifest's genus and volume, computed by the generator, against trimesh's (Euler
+    # characteristic V - E + F = 2 - 2 genus of one closed shell; divergence-theorem volume).
+    import trimesh
+    m = trimesh.Trimesh(V, F, process=False)
+    assert (2 - m.euler_number) // 2 == entry["genus"], (entry["name"], m.euler_number)
+    assert abs(m.volume - entry["volume_m3"]) <= 1e-6 * entry["volume_m3"], (entry["name"], m.volume)
 
 
 def test_paper_masses_and_sizes():

@@ -193,6 +193,48 @@ TEST(Fig9, HyperbolicHighestForElongatedContactsCylinderAboveParaboloid) {
   }
 }
 
+// The crossover of Fig. 9(a) derived independently of the library (issue 16, item 5): the
+// hyperbolic paraboloid's e_n by a plain midpoint sum over the rectangle |x| <= a, |y| <= b of
+// s = max(0, 0.5 - x^2/a^2 + 0.5 y^2/b^2) (no polar split, no Gauss-Kronrod, no closed form),
+// the cylinder's by the same sum of s = max(0, 1 - x^2/a^2); the b where they cross found by
+// bisection on those sums, then the library's crossover by bisection on its own integrals.
+TEST(Fig9, TheCrossoverIsDerivedByAnIndependentQuadrature) {
+  const double a = 0.01;
+  auto midpoint_en = [&](double b, bool hyperbolic) {
+    const int n = 800;
+    double f = 0, m = 0;
+    for (int j = 0; j < n; ++j)
+      for (int i = 0; i < n; ++i) {
+        const double x = -a + (i + 0.5) * 2 * a / n, y = -b + (j + 0.5) * 2 * b / n;
+        const double p = hyperbolic ? 0.5 - x * x / (a * a) + 0.5 * y * y / (b * b) : 1 - x * x / (a * a);
+        if (p <= 0) continue;
+        f += p;
+        m += p * std::hypot(x, y);
+      }
+    return m / f;
+  };
+  auto crossing = [&](const std::function<double(double)>& diff) {
+    double lo = 0.5 * a, hi = 0.9 * a;  // hyperbolic below the cylinder at lo, above at hi
+    EXPECT_LT(diff(lo), 0);
+    EXPECT_GT(diff(hi), 0);
+    for (int k = 0; k < 40; ++k) {
+      const double mid = 0.5 * (lo + hi);
+      (diff(mid) < 0 ? lo : hi) = mid;
+    }
+    return 0.5 * (lo + hi);
+  };
+  const double independent = crossing([&](double b) { return midpoint_en(b, true) - midpoint_en(b, false); });
+  const double library = crossing([&](double b) {
+    return integrate_quadratic_field(0.5, -1 / (a * a), 0.5 / (b * b), a, b).e_n -
+           en_closed_form_parabolic_cylinder(a, b);
+  });
+  std::printf("  Fig. 9(a) crossover: b = %.4f a (midpoint sums), %.4f a (library)\n", independent / a, library / a);
+  EXPECT_NEAR(library, independent, 2e-3 * a);
+  // What docs/method.md and the test above state: about 0.72 a.
+  EXPECT_GT(independent, 0.70 * a);
+  EXPECT_LT(independent, 0.73 * a);
+}
+
 TEST(Fig9, CiocarlieEqualsOursOnTheCircleAndFallsBelowAsTheEllipseElongates) {
   double prev_gap = -1;
   for (double r : {1.0, std::sqrt(2.0), 2.0, std::sqrt(8.0)}) {

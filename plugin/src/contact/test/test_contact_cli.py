@@ -93,6 +93,8 @@ def test_fig9_properties():
         assert fa["cylinder_reference"][i] == pytest.approx(cyl, rel=1e-8)
         assert fa["paraboloid_reference"][i] == pytest.approx(par, rel=1e-8)
         assert par < cyl
+        # The crossover is at b = 0.716 a, derived by an independent quadrature in contact_test
+        # (Fig9.TheCrossoverIsDerivedByAnIndependentQuadrature); 0.70 a and 0.75 a bracket it.
         if b >= 0.0075:
             assert cyl < hyp, b  # the hyperbolic paraboloid is the highest for long contacts
         if b <= 0.007:

@@ -456,3 +456,30 @@ def test_demo_on_two_objects_and_report_rewrites_its_page(tmp_path):
     assert "tokkuri" in open(page).read()
     nothing = quadgrasp("report", str(tmp_path))
     assert nothing.returncode == 2 and "not a run folder" in nothing.stderr, nothing.stderr
+
+
+def test_top_k_runs_the_plans_first_k_of_a_kind(tmp_path):
+    """`select: top: k` on a bundled object's real plan (issue 16 item 7): the k best-ranked
+    candidates of the kinds asked, in rank order, each executed once."""
+    script = write(tmp_path, "top.yaml", """
+        name: top
+        trial: {grip_force_n: 10, hold_time_s: 0.3, disturb: none}
+        select:
+          - top: 3
+            types: [ellipsoid, cylinder]
+        objects:
+          - mesh: pet_bottle_2
+        """)
+    run = str(tmp_path / "run")
+    p = quadgrasp("trial", script, "--run", run)
+    assert p.returncode == 0, p.stdout + p.stderr
+    res = records(run)
+    assert len(res) == 3, res
+    ranks = [r["rank"] for r in res]
+    assert ranks == sorted(ranks) and len(set(r["candidate_id"] for r in res)) == 3, res
+    assert all(r["surface"] in ("ellipsoid", "cylinder") and r["status"] == "OK" for r in res), res
+    # They are the plan's first three of those kinds: ask the planner for the same plan.
+    plan = records(run, "plans.jsonl")[0]
+    assert plan["status"] == "OK" and plan["valid"] >= 3
+    assert res[0]["candidate_id"] == plan["best_convex"]["candidate_id"] or \
+        plan["best_convex"]["surface"] not in ("ellipsoid", "cylinder"), (res[0], plan["best_convex"])

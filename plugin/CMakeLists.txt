@@ -3,6 +3,7 @@ add_library(quadgrasp SHARED
   src/mesh/mesh.cpp
   src/mesh/properties.cpp
   src/mesh/solid.cpp
+  src/mesh/import.cpp
   src/quadric/moments.cpp
   src/quadric/fit.cpp
   src/quadric/classify.cpp
@@ -10,9 +11,18 @@ add_library(quadgrasp SHARED
   src/clustering/approximate.cpp
 )
 target_include_directories(quadgrasp PUBLIC $<BUILD_INTERFACE:${CMAKE_CURRENT_SOURCE_DIR}/src>)
-target_link_libraries(quadgrasp PUBLIC Eigen3::Eigen PRIVATE assimp::assimp Qhull::qhull_r)
+target_link_libraries(quadgrasp PUBLIC Eigen3::Eigen PRIVATE assimp::assimp Qhull::qhull_r ${CMAKE_DL_LIBS})
 target_compile_options(quadgrasp PRIVATE ${QG_WARNINGS})
 set_target_properties(quadgrasp PROPERTIES VERSION ${PROJECT_VERSION} SOVERSION 0)
+
+# The mesh import helper (mesh.hpp import_isolated): beside the library in the build tree, in
+# libexec/quadgrasp/ when installed; assimp runs in it, so that a crash on a hostile file takes
+# down only the helper.
+add_executable(quadgrasp_mesh_import tools/mesh_import_main.cpp)
+target_link_libraries(quadgrasp_mesh_import PRIVATE quadgrasp)
+target_compile_options(quadgrasp_mesh_import PRIVATE ${QG_WARNINGS})
+set_target_properties(quadgrasp_mesh_import PROPERTIES RUNTIME_OUTPUT_DIRECTORY $<TARGET_FILE_DIR:quadgrasp>
+                      INSTALL_RPATH "$ORIGIN/../../lib")
 
 # Analytic test shapes for the unit tests and the benchmark (not installed).
 add_library(quadgrasp_testing STATIC src/testing/shapes.cpp)

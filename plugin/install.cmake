@@ -21,6 +21,7 @@ install(TARGETS quadgrasp quadgrasp_lcmtypes EXPORT quadgraspTargets
   RUNTIME DESTINATION ${CMAKE_INSTALL_BINDIR}
   INCLUDES DESTINATION ${CMAKE_INSTALL_INCLUDEDIR})
 install(TARGETS quadgrasp_planner RUNTIME DESTINATION ${CMAKE_INSTALL_BINDIR})
+install(TARGETS quadgrasp_mesh_import RUNTIME DESTINATION ${CMAKE_INSTALL_LIBEXECDIR}/quadgrasp)
 
 # Headers: the stages' headers keep their folder layout under include/quadgrasp/ (so
 # "planner/planner.hpp" works), the C entry point is <quadgrasp/plugin.h>, the generated message

@@ -51,6 +51,14 @@ set_tests_properties(docs_current PROPERTIES
   ENVIRONMENT "PYTHONDONTWRITEBYTECODE=1;QG_SOURCE_DIR=${PROJECT_SOURCE_DIR};QG_BUILD_DIR=${PROJECT_BINARY_DIR}"
   TIMEOUT 600)
 
+# Hostile mesh files (mutated, truncated, absurd headers) through the tools: clean errors, no
+# crash (the import runs in the helper quadgrasp_mesh_import).
+add_test(NAME hostile_meshes
+  COMMAND ${_qg_pytest} -s "${CMAKE_CURRENT_SOURCE_DIR}/python/test_hostile_meshes.py")
+set_tests_properties(hostile_meshes PROPERTIES
+  ENVIRONMENT "PYTHONDONTWRITEBYTECODE=1;QG_SOURCE_DIR=${PROJECT_SOURCE_DIR};QG_BUILD_DIR=${PROJECT_BINARY_DIR}"
+  TIMEOUT 900)
+
 add_test(NAME models_python
   COMMAND ${_qg_pytest} "${PROJECT_SOURCE_DIR}/models/test_models.py")
 set_tests_properties(models_python PROPERTIES ENVIRONMENT "${_qg_py_env}" TIMEOUT 300)

@@ -225,7 +225,7 @@ class MeshContactIndex {
 
  private:
   struct Node {
-    Eigen::Vector3d lo, hi;
+    Eigen::Vector3d lo = Eigen::Vector3d::Zero(), hi = Eigen::Vector3d::Zero();
     int left = -1, right = -1, first = 0, count = 0;
   };
   int build(int first, int count, std::vector<Eigen::Vector3d>& tlo, std::vector<Eigen::Vector3d>& thi);

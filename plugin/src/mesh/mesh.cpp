@@ -680,31 +680,9 @@ Mesh build_mesh(std::vector<Eigen::Vector3d> vertices, std::vector<Eigen::Vector
   return mesh;
 }
 
-Mesh load_mesh(const std::string& path, const MeshLoadOptions& options) {
-  namespace fs = std::filesystem;
-  check_options(path, options);
-  std::error_code ec;
-  const fs::file_status st = fs::status(path, ec);
-  if (ec && ec != std::errc::no_such_file_or_directory) {
-    fail(path, "cannot be accessed: " + ec.message());
-  }
-  if (!fs::exists(st)) {
-    std::string where;
-    if (fs::path(path).is_relative()) {
-      const fs::path cwd = fs::current_path(ec);
-      if (!ec) where = " (relative to the working directory " + cwd.string() + ")";
-    }
-    fail(path, "file not found" + where);
-  }
-  if (fs::is_directory(st)) fail(path, "is a directory, not a mesh file");
-  if (!fs::is_regular_file(st)) fail(path, "is not a regular file");
-  {
-    std::ifstream probe(path, std::ios::binary);
-    if (!probe) fail(path, std::string("cannot be opened for reading: ") + std::strerror(errno));
-  }
-  const auto size = fs::file_size(path, ec);
-  if (!ec && size == 0) fail(path, "contains no triangles: the file is empty");
-
+RawMesh import_with_assimp(const std::string& path, std::size_t max_triangles) {
+  MeshLoadOptions options;
+  options.max_triangles = max_triangles;
   Assimp::Importer importer;
   // SortByPType puts points and lines in meshes of their own, which are skipped below. (Letting
   // assimp remove them, AI_CONFIG_PP_SBP_REMOVE, turns a point cloud into the failure "No meshes
@@ -798,12 +776,45 @@ Mesh load_mesh(const std::string& path, const MeshLoadOptions& options) {
     }
   }
   importer.FreeScene();
+  return RawMesh{std::move(vertices), std::move(triangles)};
+}
+
+Mesh load_mesh(const std::string& path, const MeshLoadOptions& options) {
+  namespace fs = std::filesystem;
+  check_options(path, options);
+  std::error_code ec;
+  const fs::file_status st = fs::status(path, ec);
+  if (ec && ec != std::errc::no_such_file_or_directory) {
+    fail(path, "cannot be accessed: " + ec.message());
+  }
+  if (!fs::exists(st)) {
+    std::string where;
+    if (fs::path(path).is_relative()) {
+      const fs::path cwd = fs::current_path(ec);
+      if (!ec) where = " (relative to the working directory " + cwd.string() + ")";
+    }
+    fail(path, "file not found" + where);
+  }
+  if (fs::is_directory(st)) fail(path, "is a directory, not a mesh file");
+  if (!fs::is_regular_file(st)) fail(path, "is not a regular file");
+  {
+    std::ifstream probe(path, std::ios::binary);
+    if (!probe) fail(path, std::string("cannot be opened for reading: ") + std::strerror(errno));
+  }
+  const auto size = fs::file_size(path, ec);
+  if (!ec && size == 0) fail(path, "contains no triangles: the file is empty");
+
+  std::string import_note;
+  RawMesh raw = import_isolated(path, options.max_triangles, &import_note);
+  std::vector<Eigen::Vector3d> vertices = std::move(raw.vertices);
+  std::vector<Eigen::Vector3i> triangles = std::move(raw.triangles);
   MeshLoadOptions o = options;
   o.round_to_float32 = true;  // every file: the same coordinates as any other route gives
   std::string up_source = "given";
   if (options.up == UpAxis::kFile) std::tie(o.up, up_source) = declared_up_axis(path);
   Mesh mesh = build_mesh(std::move(vertices), std::move(triangles), path, o);  // scale, turn
   mesh.report.up_source = up_source;
+  if (!import_note.empty()) mesh.report.warnings.push_back(import_note);
   return mesh;
 }
 

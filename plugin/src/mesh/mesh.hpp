@@ -164,6 +164,24 @@ struct Mesh {
 /// mesh, empty, has non-finite coordinates, or has more than options.max_triangles triangles.
 Mesh load_mesh(const std::string& path, const MeshLoadOptions& options = {});
 
+/// A file's triangles as assimp reads them: its sub-meshes merged with their node transforms,
+/// points and lines left out, coordinates as in the file (no scale, no turn, no welding).
+struct RawMesh {
+  std::vector<Eigen::Vector3d> vertices;
+  std::vector<Eigen::Vector3i> triangles;
+};
+/// The import in this process (what the import helper runs). Throws MeshError naming the path.
+RawMesh import_with_assimp(const std::string& path, std::size_t max_triangles);
+/// The import in a short-lived child process, the helper `quadgrasp_mesh_import` (found beside
+/// the library, in ../libexec/quadgrasp/ from it, or at $QG_MESH_IMPORT_HELPER), under a memory
+/// and a time limit: assimp crashes and aborts on hostile files, and that must take down only
+/// the helper. A crash, an abort, running out of the memory limit or of the time limit (60 s;
+/// $QG_MESH_IMPORT_TIMEOUT_S) is a MeshError naming the file and what happened. A PLY whose
+/// header announces more faces than max_triangles, or more elements than its size can hold, is
+/// refused before any import. Without a helper (a build without it) the import runs in this
+/// process, and the mesh's report says so.
+RawMesh import_isolated(const std::string& path, std::size_t max_triangles, std::string* note = nullptr);
+
 /// The up axis a file declares (kX, kY or kZ; see the header note) and where that comes from
 /// ("glTF: Y-up by specification", "COLLADA <up_axis>Z_UP", "no up axis declared (obj): z").
 /// Throws MeshError for a COLLADA <up_axis> that is not X_UP, Y_UP or Z_UP.

@@ -59,6 +59,13 @@ set_tests_properties(hostile_meshes PROPERTIES
   ENVIRONMENT "PYTHONDONTWRITEBYTECODE=1;QG_SOURCE_DIR=${PROJECT_SOURCE_DIR};QG_BUILD_DIR=${PROJECT_BINARY_DIR}"
   TIMEOUT 900)
 
+# The trial-script loader on hostile YAML: ScriptError (file:line: field: what), no traceback.
+add_test(NAME script_fuzz
+  COMMAND ${_qg_pytest} -s "${CMAKE_CURRENT_SOURCE_DIR}/python/test_script_fuzz.py")
+set_tests_properties(script_fuzz PROPERTIES
+  ENVIRONMENT "PYTHONPATH=${QG_LCMTYPES_PYTHON_DIR}:${PROJECT_SOURCE_DIR}/orchestrator;PYTHONDONTWRITEBYTECODE=1"
+  TIMEOUT 300)
+
 add_test(NAME models_python
   COMMAND ${_qg_pytest} "${PROJECT_SOURCE_DIR}/models/test_models.py")
 set_tests_properties(models_python PROPERTIES ENVIRONMENT "${_qg_py_env}" TIMEOUT 300)

@@ -414,6 +414,17 @@ class PlannerClient:
                     on_status(trial.statuses[seen[0]])
                 seen[0] += 1
             if not trial.statuses:
+                # Not acknowledged yet: a targeted executor is watched from the moment the
+                # request goes out, so one that died or hung before QUEUED is lost in seconds,
+                # not at the timeout.
+                hb = self.heartbeats.get(r.target) if r.target else None
+                if hb is not None:
+                    t, beat = hb
+                    silent = time.monotonic() - t
+                    if silent > 3 * max(beat.period_s, 0.05) + 1.0:
+                        raise ExecutorLost(f"execute {object_id}: executor {r.target} sent no heartbeat for "
+                                           f"{silent:.1f} s and has not acknowledged request {r.request_id} "
+                                           f"(dead or hung)")
                 return False
             hb = self.heartbeats.get(trial.responder)
             now = time.monotonic()

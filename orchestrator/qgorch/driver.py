@@ -149,7 +149,8 @@ class ExecutorServer:
         self.done = 0
         self.failed = 0
         self._started = time.monotonic()
-        self.lc.subscribe(self._ch("QG_EXECUTE_REQUEST"), self._on_request)
+        sub = self.lc.subscribe(self._ch("QG_EXECUTE_REQUEST"), self._on_request)
+        sub.set_queue_capacity(2048)  # LCM's default (30) drops a burst before the handler sees it
 
     # -- to override
     def run_trial(self, req, report):  # pragma: no cover - the driver's part

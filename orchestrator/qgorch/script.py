@@ -182,22 +182,49 @@ class _Checker:
         loc = f"{os.path.basename(self.path)}:{line}" if line else os.path.basename(self.path)
         self.problems.append(f"{loc}: {where or '(top)'}: {msg}")
 
-    def to_py(self, node, where=""):
-        """YAML node -> Python value, recording each field's line."""
+    MAX_DEPTH = 32        # a trial script is a few levels deep
+    MAX_NODES = 200_000   # aliases can repeat a node many times over (an "alias bomb")
+
+    def to_py(self, node, where="", depth=0, path=None):
+        """YAML node -> Python value, recording each field's line. Safe: only plain YAML scalars
+        are constructed (a python/... tag is a mistake), nesting is limited, a recursive alias or
+        an alias bomb is a mistake; each is noted at its field and read as None."""
         self.lines[where] = node.start_mark.line + 1
+        self.nodes = getattr(self, "nodes", 0) + 1
+        path = path or set()
+        if depth > self.MAX_DEPTH:
+            self.note(where, f"is nested deeper than {self.MAX_DEPTH} levels")
+            return None
+        if self.nodes > self.MAX_NODES:
+            if self.nodes == self.MAX_NODES + 1:
+                self.note(where, f"the script has more than {self.MAX_NODES} values (aliases repeating aliases?)")
+            return None
+        if id(node) in path:
+            self.note(where, "refers to itself (a recursive alias)")
+            return None
         if isinstance(node, yaml.MappingNode):
             out = {}
+            inner = path | {id(node)}
             for k, v in node.value:
-                key = k.value if isinstance(k, yaml.ScalarNode) else str(k.value)
+                key = k.value if isinstance(k, yaml.ScalarNode) else str(k.value)[:40]
                 sub = f"{where}.{key}" if where else key
                 if key in out:
                     self.lines[sub] = k.start_mark.line + 1
                     self.note(sub, "given twice")
-                out[key] = self.to_py(v, sub)
+                out[key] = self.to_py(v, sub, depth + 1, inner)
             return out
         if isinstance(node, yaml.SequenceNode):
-            return [self.to_py(v, f"{where}[{i}]") for i, v in enumerate(node.value)]
-        return yaml.safe_load(yaml.serialize(node)) if node.tag != "tag:yaml.org,2002:str" else node.value
+            inner = path | {id(node)}
+            return [self.to_py(v, f"{where}[{i}]", depth + 1, inner) for i, v in enumerate(node.value)]
+        if node.tag == "tag:yaml.org,2002:str":
+            return node.value
+        try:
+            return yaml.constructor.SafeConstructor().construct_object(node, deep=True)
+        except (yaml.YAMLError, ValueError, TypeError, OverflowError) as e:
+            problem = getattr(e, "problem", None) or str(e).split("\n")[0]
+            self.note(where, f"cannot be read as a value ({node.tag.replace('tag:yaml.org,2002:', '!!')} "
+                             f"{node.value!r}): {problem}")
+            return None
 
     def number(self, d, key, where, lo=None, hi=None, integer=False, positive=False):
         v = d[key]
@@ -280,7 +307,7 @@ def _select(c, v, where):
         c.unknown(s, ("best", "top", "types", "tries"), w)
         if "best" in s:
             kind = s["best"]
-            if kind not in KINDS:
+            if not isinstance(kind, str) or kind not in KINDS:
                 c.note(f"{w}.best", f"must be one of {', '.join(KINDS)}, got {kind!r}")
                 continue
             tries = 4
@@ -292,7 +319,7 @@ def _select(c, v, where):
         else:
             k = c.number(s, "top", w, 1, 200, integer=True)
             types = s.get("types", ["any"])
-            if not isinstance(types, list) or any(t not in KINDS for t in types):
+            if not isinstance(types, list) or any(not isinstance(t, str) or t not in KINDS for t in types):
                 c.note(f"{w}.types", f"must be a list of {', '.join(KINDS)}, got {types!r}")
                 continue
             codes = tuple(sorted({x for t in types for x in KINDS[t]}))
@@ -314,6 +341,8 @@ def load_script(path, text=None):
     c = _Checker(path)
     try:
         node = yaml.compose(text)
+    except RecursionError as e:
+        raise ScriptError([f"{os.path.basename(path)}: not valid YAML: nested too deeply"]) from e
     except yaml.YAMLError as e:
         mark = getattr(e, "problem_mark", None)
         line = f":{mark.line + 1}" if mark else ""
@@ -349,7 +378,7 @@ def load_script(path, text=None):
                     else:
                         planner[k] = [float(x) for x in v]
                 elif kind == "candidates":
-                    if p[k] not in CANDIDATES:
+                    if not isinstance(p[k], str) or p[k] not in CANDIDATES:
                         c.note(f"planner.{k}", f"must be one of {', '.join(CANDIDATES)}, got {p[k]!r}")
                     else:
                         planner[k] = CANDIDATES[p[k]]
@@ -421,7 +450,7 @@ def load_script(path, text=None):
         bundled = entry is not None
         # A bundled object's scale, up axis and mass come from its manifest unless given here.
         units = o.get("units", "m")
-        if units not in UNITS:
+        if not isinstance(units, str) or units not in UNITS:
             c.note(f"{w}.units", f"must be one of {', '.join(UNITS)}, got {units!r}")
         scale = float(entry["scale"]) if bundled and "units" not in o else 1.0
         if "scale" in o:
@@ -429,7 +458,7 @@ def load_script(path, text=None):
             scale = float(s) if s is not None else 1.0
         up = entry["up"] if bundled else "file"
         if "up" in o:
-            if o["up"] not in UP_AXES:
+            if not isinstance(o["up"], str) or o["up"] not in UP_AXES:
                 c.note(f"{w}.up", f"must be one of {', '.join(UP_AXES)} (the mesh's up axis: file = as the file "
                        f"declares, glTF Y, a COLLADA file's <up_axis>, else z), got {o['up']!r}")
             else:

@@ -7,12 +7,30 @@ and starts it again with a new log file. stop() stops everything (SIGTERM, then 
 """
 from __future__ import annotations
 
+import ctypes
 import os
 import signal
 import subprocess
+import sys
 import time
 
 from . import paths
+
+_PR_SET_PDEATHSIG = 1
+
+
+def _die_with(parent):
+    """For the child before exec (Linux): SIGTERM when the process that started it goes, also
+    when it is killed with SIGKILL, so that a run's planner, simulator and logger never outlive
+    the orchestrator. (The signal follows the starting thread: the supervisor starts its
+    processes from the main thread only.) A parent gone before the call: exit at once."""
+    def preexec():
+        if sys.platform.startswith("linux"):
+            libc = ctypes.CDLL(None, use_errno=True)
+            libc.prctl(_PR_SET_PDEATHSIG, signal.SIGTERM, 0, 0, 0)
+            if os.getppid() != parent:
+                os._exit(1)
+    return preexec
 
 
 class Managed:
@@ -31,7 +49,8 @@ class Managed:
         self.log_path = os.path.join(self.log_dir, f"{self.role}{suffix}.log")
         log = open(self.log_path, "w")
         self.proc = subprocess.Popen(self.argv, stdout=log, stderr=subprocess.STDOUT,
-                                     start_new_session=True)  # Ctrl-C reaches us, not them
+                                     start_new_session=True,  # Ctrl-C reaches us, not them
+                                     preexec_fn=_die_with(os.getpid()))
         log.close()
         self.started = time.monotonic()
 

@@ -133,6 +133,9 @@ Plugin open_plugin(const std::string& path) {
 enum class Kind { kLoad = 0, kPlan = 1, kSnapshot = 2 };
 const char* kind_name(Kind k) { return k == Kind::kLoad ? "load" : k == Kind::kPlan ? "plan" : "snapshot"; }
 
+constexpr int kRequestQueue = 4096;  // LCM-side messages held per request channel
+constexpr int kLoadQueue = 256;
+
 struct Job {
   Kind kind;
   std::string key;  // dedup key
@@ -236,9 +239,12 @@ class Daemon {
         std::cerr << "quadgrasp_planner: channel name \"" << *c << "\" is not UPPER_SNAKE ([A-Z0-9_])\n";
         return 2;
       }
-    lcm_.subscribeFunction(ch_load_, &Daemon::on_message_load, this);
-    lcm_.subscribeFunction(ch_plan_, &Daemon::on_message_plan, this);
-    lcm_.subscribeFunction(ch_snap_, &Daemon::on_message_snap, this);
+    // LCM queues 30 messages per subscription by default and drops the rest of a burst before
+    // any handler sees it; with room for a burst the handler answers each request, BUSY when
+    // the daemon's own queue is full. Object loads may carry megabytes of inline mesh: fewer.
+    lcm_.subscribeFunction(ch_load_, &Daemon::on_message_load, this)->setQueueCapacity(kLoadQueue);
+    lcm_.subscribeFunction(ch_plan_, &Daemon::on_message_plan, this)->setQueueCapacity(kRequestQueue);
+    lcm_.subscribeFunction(ch_snap_, &Daemon::on_message_snap, this)->setQueueCapacity(kRequestQueue);
 
     started_ = Clock::now();
     std::thread worker([this] { work(); });

@@ -101,7 +101,9 @@ class Daemon {
     ch_arm_ = qgbus::channel(qgbus::ARM_STATE, o_.prefix, o_.suffix);
     ch_snap_ = qgbus::channel(qgbus::SNAPSHOT, o_.prefix, o_.suffix);
     ch_heart_ = qgbus::channel(qgbus::HEARTBEAT, o_.prefix, o_.suffix);
-    lcm_.subscribeFunction(ch_req_, &Daemon::on_message, this);
+    // Room for a burst on LCM's side (its default is 30 messages, the rest dropped unseen): the
+    // handler then answers each request, ERROR_BUSY past the daemon's own queue.
+    lcm_.subscribeFunction(ch_req_, &Daemon::on_message, this)->setQueueCapacity(2048);
     started_ = Clock::now();
     std::thread worker([this] { work(); });
     log("up: channels " + ch_req_ + " -> " + ch_status_ + ", " + ch_arm_ + ", " + ch_snap_ + ", " + ch_result_ +

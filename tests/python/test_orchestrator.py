@@ -483,3 +483,58 @@ def test_top_k_runs_the_plans_first_k_of_a_kind(tmp_path):
     assert plan["status"] == "OK" and plan["valid"] >= 3
     assert res[0]["candidate_id"] == plan["best_convex"]["candidate_id"] or \
         plan["best_convex"]["surface"] not in ("ellipsoid", "cylinder"), (res[0], plan["best_convex"])
+
+
+def _children(pid):
+    """Pids whose parent is pid (from /proc)."""
+    out = []
+    for d in os.listdir("/proc"):
+        if d.isdigit():
+            try:
+                with open(f"/proc/{d}/stat") as f:
+                    fields = f.read().rsplit(")", 1)[1].split()
+                if int(fields[1]) == pid:
+                    out.append(int(d))
+            except (OSError, IndexError, ValueError):
+                pass
+    return out
+
+
+def _alive(pid):
+    try:
+        with open(f"/proc/{pid}/stat") as f:
+            return f.read().rsplit(")", 1)[1].split()[0] != "Z"
+    except OSError:
+        return False
+
+
+def test_kill9_of_the_orchestrator_leaves_no_process_behind(tmp_path):
+    """The run's planner, simulator and logger die with `quadgrasp trial` even when it is killed
+    with SIGKILL (PR_SET_PDEATHSIG; issue 17 item 6)."""
+    script = write(tmp_path, "long.yaml", """
+        name: long
+        trial: {grip_force_n: 10, hold_time_s: 60, max_sim_time_s: 100, disturb: none}
+        select:
+          - best: constriction
+        objects:
+          - mesh: pet_bottle_2
+        """)
+    run = str(tmp_path / "run")
+    p = subprocess.Popen([PY, "-m", "qgorch.cli", "trial", script, "--run", run, "-q"], cwd=REPO,
+                         stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
+    try:
+        kids = []
+        deadline = time.monotonic() + 120
+        while time.monotonic() < deadline and not os.path.exists(os.path.join(run, "plans.jsonl")):
+            time.sleep(0.2)
+        kids = _children(p.pid)
+        assert len(kids) >= 3, kids  # planner, simulator, logger
+        p.kill()
+        p.wait(10)
+        deadline = time.monotonic() + 15
+        while time.monotonic() < deadline and any(_alive(k) for k in kids):
+            time.sleep(0.1)
+        assert not [k for k in kids if _alive(k)], [open(f"/proc/{k}/cmdline").read() for k in kids if _alive(k)]
+    finally:
+        if p.poll() is None:
+            p.kill()

@@ -237,8 +237,8 @@ class Raw:
         self.lc = lcm.LCM()
         self.replies = []
         self.lock = threading.Lock()
-        for base in ("QG_OBJECT_STATUS", "QG_GRASP_PLAN", "QG_SNAPSHOT"):
-            self.lc.subscribe(base, self._handler(qgbus.CHANNELS[base]))
+        self.subs = [self.lc.subscribe(base, self._handler(qgbus.CHANNELS[base]))
+                     for base in ("QG_OBJECT_STATUS", "QG_GRASP_PLAN", "QG_SNAPSHOT")]
         self.stop = threading.Event()
         self.thread = threading.Thread(target=self._loop, daemon=True)
         self.thread.start()
@@ -511,3 +511,62 @@ def test_shutdown_answers_the_queue():
         raw.close()
         if d.alive():
             d.stop()
+
+
+def test_a_burst_of_1000_requests_gets_1000_replies(daemon, client):
+    """LCM drops what its per-subscription queue (30 by default) cannot hold before any handler
+    sees it; the daemon raises it, so a burst is answered in full: OK, or BUSY past the daemon's
+    own queue (issue 17 item 3)."""
+    client.load("bowl", uri="objects/bowl.ply")
+    client.plan("bowl", settings(**FAST))  # cached: the burst's plans are quick
+    raw = Raw()
+    for s in raw.subs:
+        s.set_queue_capacity(4096)
+    try:
+        ids = [f"burst-{k}" for k in range(1000)]
+        msgs = [plan_bytes(rid, "bowl", **FAST) for rid in ids]
+        t0 = time.monotonic()
+        for m in msgs:
+            raw.lc.publish("QG_PLAN_REQUEST", m)
+        sent_s = time.monotonic() - t0
+        deadline = time.monotonic() + 120
+        while time.monotonic() < deadline:
+            with raw.lock:
+                got = {r.request_id: r for r in raw.replies if r.request_id.startswith("burst-")}
+            if len(got) == len(ids):
+                break
+            time.sleep(0.1)
+        time.sleep(0.5)  # a second reply to one would be a bug: give it the chance to show
+        with raw.lock:
+            replies = [r for r in raw.replies if r.request_id.startswith("burst-")]
+        statuses = {}
+        for r in replies:
+            statuses[r.status] = statuses.get(r.status, 0) + 1
+        print(f"burst of {len(ids)} sent in {1e3 * sent_s:.0f} ms: {len(replies)} replies, statuses {statuses}")
+        assert sorted(r.request_id for r in replies) == sorted(ids), (len(replies), statuses)
+        assert set(statuses) <= {S.OK, S.ERROR_BUSY}, statuses
+        assert statuses.get(S.OK, 0) > 0
+    finally:
+        raw.close()
+
+
+def test_a_file_that_crashes_the_importer_is_an_error_reply(tmp_path):
+    """An object_load naming a file inside a model root that crashes assimp: an ERROR_MESH reply,
+    the daemon up (issue 17 item 1: the import runs in a helper process)."""
+    require_privbus()
+    (tmp_path / "crash.ply").write_bytes(open(os.path.join(MODELS, "objects", "teapot.ply"), "rb").read()[:271442])
+    d = Daemon("qgtest-crash", "--model-root", str(tmp_path), "--heartbeat-period", "0.2")
+    raw = Raw()
+    try:
+        c = PlannerClient(target=d.instance_id, resend_s=1.0)
+        c.wait_for_planner(timeout=15, instance_id=d.instance_id)
+        msg = quadgrasp.object_load.decode(load_bytes("crash-1", "crash", uri="crash.ply"))
+        msg.target = d.instance_id
+        got = raw.send("QG_OBJECT_LOAD", msg.encode(), "crash-1", timeout=60)
+        assert len(got) == 1 and got[0].status == S.ERROR_MESH, [(g.status, g.message) for g in got]
+        assert "the importer (assimp) crashed on it" in got[0].message, got[0].message
+        assert d.proc.poll() is None, d.text()
+        c.close()
+    finally:
+        raw.close()
+        assert d.stop() == 0, d.text()

@@ -568,6 +568,25 @@ def test_kill9_during_trial_then_restart(planned):
         assert d.stop() == 0, d.text()
 
 
+def test_an_executor_dead_before_queued_is_lost_not_timed_out(planned):
+    """An executor that stops before it acknowledges (here: stopped with SIGSTOP, alive but
+    silent) is ExecutorLost from its heartbeats, not the request's timeout (issue 17 item 4)."""
+    require_privbus()
+    iid = "qgtest-frozen"
+    d = Sim(iid)
+    try:
+        with PlannerClient(target=iid, resend_s=1.0) as c:
+            c.wait_for_executor(timeout=15, instance_id=iid)
+            d.proc.send_signal(signal.SIGSTOP)
+            with pytest.raises(ExecutorLost) as e:
+                tokkuri(c, planned, timeout=60)
+            # The mechanism: the heartbeat watch before QUEUED fired, not the 60 s timeout.
+            assert iid in str(e.value) and "has not acknowledged" in str(e.value), str(e.value)
+    finally:
+        d.proc.send_signal(signal.SIGCONT)
+        assert d.stop() == 0, d.text()
+
+
 def test_sigterm_cancels_the_running_and_the_queued(planned, raw):
     require_privbus()
     iid = "qgtest-term"

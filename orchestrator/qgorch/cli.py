@@ -135,13 +135,32 @@ def cmd_trial(args, raw_argv, script_path=None, only=None):
     sim_argv = None
     if args.executor:
         sim_argv = args.executor.split()
+    # run.json keeps every part of the run: the first start and each --resume (its start,
+    # command, events, interruption), each part with its own logs and bus log.
+    meta_path = os.path.join(run_dir, "run.json")
+    earlier = None
+    if args.resume and os.path.exists(meta_path):
+        try:
+            earlier = json.load(open(meta_path))
+        except (OSError, ValueError):
+            earlier = None  # unreadable: kept aside below, not overwritten
+            os.replace(meta_path, meta_path + f".unreadable-{int(time.time())}")
+    parts = list(earlier.get("parts") or [{k: earlier.get(k) for k in (
+        "started", "finished", "command", "bus", "interrupted", "processes", "events") if k in earlier}]) \
+        if earlier else []
+    part_no = len(parts) + 1
     sup = None
     if own:
         sup = Supervisor(run_dir, roots, lcm_url=url, sim_argv=sim_argv, allow_network=bool(url),
-                         with_logger=True)
-    meta = {"name": script.name, "script": script.path, "started": rn.utc_now(), "command": ["quadgrasp", *raw_argv],
-            "bus": url or "private (scripts/privbus)", "run_dir": run_dir, "resumed": bool(args.resume)}
-    rn.write_atomic(os.path.join(run_dir, "run.json"), json.dumps(meta, indent=2).encode())
+                         with_logger=True, part=part_no)
+    now = rn.utc_now()
+    part = {"part": part_no, "started": now, "command": ["quadgrasp", *raw_argv],
+            "bus": url or "private (scripts/privbus)", "bus_log": os.path.basename(sup.bus_log) if sup else None}
+    meta = {"name": script.name, "script": script.path, "started": (earlier or {}).get("started", now),
+            "command": (earlier or {}).get("command", ["quadgrasp", *raw_argv]),
+            "bus": part["bus"], "run_dir": run_dir, "resumed": part_no > 1, "parts": parts + [part],
+            "events": list((earlier or {}).get("events", []))}
+    rn.write_atomic(meta_path, json.dumps(meta, indent=2).encode())
     interrupted = False
     client = None
     try:
@@ -168,11 +187,15 @@ def cmd_trial(args, raw_argv, script_path=None, only=None):
         if client:
             client.close()
         if sup:
-            meta["events"] = [{"time": t, "role": ro, "what": w} for t, ro, w in sup.events]
+            events = [{"time": t, "role": ro, "what": w, "part": part_no} for t, ro, w in sup.events]
+            part["events"] = events
+            meta["events"] = meta["events"] + events
             sup.stop()
-        meta["finished"] = rn.utc_now()
-        meta["interrupted"] = interrupted
-        rn.write_atomic(os.path.join(run_dir, "run.json"), json.dumps(meta, indent=2).encode())
+        if meta.get("processes"):
+            part["processes"] = meta["processes"]
+        part["finished"] = meta["finished"] = rn.utc_now()
+        part["interrupted"] = meta["interrupted"] = interrupted
+        rn.write_atomic(meta_path, json.dumps(meta, indent=2).encode())
     return _finish_report(run_dir, interrupted)
 
 

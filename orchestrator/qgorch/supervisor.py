@@ -34,18 +34,19 @@ def _die_with(parent):
 
 
 class Managed:
-    def __init__(self, role, instance_id, argv, log_dir):
+    def __init__(self, role, instance_id, argv, log_dir, part=1):
         self.role = role
         self.instance_id = instance_id
         self.argv = argv
         self.log_dir = log_dir
+        self.part = part  # the run's part (1, then one more per --resume): its own log files
         self.proc = None
         self.starts = 0
         self.log_path = ""
 
     def start(self):
         self.starts += 1
-        suffix = "" if self.starts == 1 else f".{self.starts}"
+        suffix = ("" if self.part == 1 else f".p{self.part}") + ("" if self.starts == 1 else f".{self.starts}")
         self.log_path = os.path.join(self.log_dir, f"{self.role}{suffix}.log")
         log = open(self.log_path, "w")
         self.proc = subprocess.Popen(self.argv, stdout=log, stderr=subprocess.STDOUT,
@@ -73,27 +74,28 @@ class Supervisor:
     passes lcm_url for a bus of the operator's choice)."""
 
     def __init__(self, run_dir, model_roots, lcm_url=None, with_planner=True, with_sim=True,
-                 with_logger=True, sim_argv=None, allow_network=False, tag=None):
+                 with_logger=True, sim_argv=None, allow_network=False, tag=None, part=1):
         self.log_dir = os.path.join(run_dir, "logs")
         os.makedirs(self.log_dir, exist_ok=True)
         tag = tag or f"{os.getpid()}"
         self.procs = {}
         extra = (["--lcm-url", lcm_url] if lcm_url else []) + (["--allow-network"] if allow_network else [])
         roots = [a for r in model_roots for a in ("--model-root", r)]
+        self.bus_log = os.path.join(run_dir, "bus.lcmlog" if part == 1 else f"bus.{part}.lcmlog")
         if with_logger:
-            argv = ["lcm-logger", "-q", "-f", os.path.join(run_dir, "bus.lcmlog")]
+            argv = ["lcm-logger", "-q", "-f", self.bus_log]
             if lcm_url:
                 argv += ["--lcm-url", lcm_url]
-            self.procs["logger"] = Managed("logger", "", argv, self.log_dir)
+            self.procs["logger"] = Managed("logger", "", argv, self.log_dir, part)
         if with_planner:
             iid = f"qg-planner-{tag}"
             self.procs["planner"] = Managed("planner", iid, [paths.planner_exe(), "--instance-id", iid,
                                                              "--heartbeat-period", "0.5", *roots, *extra],
-                                            self.log_dir)
+                                            self.log_dir, part)
         if with_sim:
             iid = f"qg-sim-{tag}"
             argv = sim_argv or [paths.sim_exe(), "--heartbeat-period", "0.5", *roots, *extra]
-            self.procs["sim"] = Managed("sim", iid, [*argv, "--instance-id", iid], self.log_dir)
+            self.procs["sim"] = Managed("sim", iid, [*argv, "--instance-id", iid], self.log_dir, part)
         self.events = []  # (time, role, what)
 
     def instance(self, role):

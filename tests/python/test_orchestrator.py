@@ -260,8 +260,23 @@ def test_resume_after_an_interrupted_run_skips_what_finished(tmp_path):
     first = records(run)
     assert 1 <= len(first) < 4, out
     assert proc.returncode != 0 and "--resume" in out, out
+    meta1 = json.load(open(os.path.join(run, "run.json")))
+    logs1 = {f: open(os.path.join(run, "logs", f)).read() for f in os.listdir(os.path.join(run, "logs"))}
+    bus1 = open(os.path.join(run, "bus.lcmlog"), "rb").read()
     p = quadgrasp("trial", script, "--run", run, "--resume")
     assert p.returncode == 0, p.stdout + p.stderr
+    # --resume appends (issue 17 item 5): the first part's record, logs and bus log are intact.
+    meta = json.load(open(os.path.join(run, "run.json")))
+    assert [x["part"] for x in meta["parts"]] == [1, 2], meta
+    assert meta["parts"][0]["interrupted"] and not meta["parts"][1]["interrupted"], meta["parts"]
+    assert meta["parts"][0]["started"] == meta1["parts"][0]["started"] == meta["started"]
+    assert "--resume" not in meta["parts"][0]["command"] and "--resume" in meta["parts"][1]["command"]
+    assert meta["resumed"] and meta["parts"][1]["bus_log"] == "bus.2.lcmlog"
+    for f, text in logs1.items():
+        assert open(os.path.join(run, "logs", f)).read() == text, f
+    assert os.path.isfile(os.path.join(run, "logs", "planner.p2.log"))
+    assert open(os.path.join(run, "bus.lcmlog"), "rb").read() == bus1
+    assert os.path.getsize(os.path.join(run, "bus.2.lcmlog")) > 1000
     res = records(run)
     keys = [r["key"] for r in res]
     assert sorted(keys) == [f"duck/best-convex/r{i}" for i in range(4)], keys

@@ -2,7 +2,8 @@
 // Reads the file with assimp in this short-lived process, under a memory limit (address space,
 // $QG_MESH_IMPORT_MEMORY_MB, default 4096), and writes the triangles to stdout: "QGMI1\n",
 // uint64 vertex count, uint64 triangle count, the vertices (3 doubles each), the triangles
-// (3 int32 each). Exit 0; 3 with the import's own error on stderr; 4 when out of memory;
+// (3 int32 each). Exit 0; 3 with the import's own error on stderr (6: over the triangle limit);
+// 4 when out of memory;
 // 2 on bad arguments. A crash here is the point: it is this process that goes.
 #include "mesh/mesh.hpp"
 
@@ -57,6 +58,9 @@ int main(int argc, char** argv) {
       off += static_cast<std::size_t>(w);
     }
     return 0;
+  } catch (const quadgrasp::MeshTooLargeError& e) {
+    std::fprintf(stderr, "%s\n", e.what());
+    return 6;
   } catch (const quadgrasp::MeshError& e) {
     std::fprintf(stderr, "%s\n", e.what());
     return 3;

@@ -253,7 +253,7 @@ quadgrasp::trial_result SimExecutor::execute(const execute_request& r, const Exe
     const quadgrasp::grasp_candidate& c = r.candidate;
     Eigen::Isometry3d X_OG = Eigen::Isometry3d::Identity();
     X_OG.translation() = vector_of(c.position_m, "candidate.position_m");
-    X_OG.linear() = rotation_of(c.quaternion, "candidate.quaternion", false);
+    X_OG.linear() = rotation_of(c.quaternion, "candidate.quaternion", true);  // all zero = identity (docs/bus.md)
     {
       const Eigen::Vector3d a = vector_of(c.approach, "candidate.approach");
       const Eigen::Vector3d cl = vector_of(c.closing, "candidate.closing");
@@ -465,6 +465,8 @@ quadgrasp::trial_result SimExecutor::execute(const execute_request& r, const Exe
     return fail(static_cast<int8_t>(e.status()), e.what());
   } catch (const TrialError& e) {
     return fail(Status::ERROR_BAD_REQUEST, e.what());
+  } catch (const MeshTooLargeError& e) {  // the planner's status for the same file
+    return fail(Status::ERROR_TOO_LARGE, e.what());
   } catch (const MeshError& e) {
     return fail(Status::ERROR_MESH, e.what());
   } catch (const std::exception& e) {

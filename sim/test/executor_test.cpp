@@ -347,6 +347,40 @@ TEST(Executor, TheRequestsGripperIsTheOneSimulated) {
   EXPECT_NE(bad.message.find("gripper_json"), std::string::npos) << bad.message;
 }
 
+TEST(Executor, SmallInconsistenciesMadeConsistent) {
+  // Issue 17, item 8. An all-zero candidate quaternion is the identity (docs/bus.md), as for
+  // the placement: the request is not refused for it.
+  const Mesh m = testutil::cylinder(0.03, 0.12);
+  execute_request r = cylinder_request(m);
+  for (double& q : r.candidate.quaternion) q = 0;
+  r.candidate.approach[0] = 0, r.candidate.approach[1] = 0, r.candidate.approach[2] = 1;
+  r.candidate.closing[0] = 0, r.candidate.closing[1] = 1, r.candidate.closing[2] = 0;
+  SimExecutor ex(config());
+  Recorder rec;
+  const trial_result z = ex.execute(r, rec.sink());
+  EXPECT_EQ(z.status, S::OK) << z.message;
+  // A file over the triangle limit is ERROR_TOO_LARGE, as the planner says of it.
+  const std::string dir = ::testing::TempDir() + "qg_executor_big";
+  std::filesystem::create_directories(dir);
+  {
+    std::ofstream f(dir + "/big.ply");
+    f << "ply\nformat ascii 1.0\nelement vertex 3\nproperty float x\nproperty float y\nproperty float z\n"
+         "element face 400000\nproperty list uchar int vertex_indices\nend_header\n0 0 0\n1 0 0\n0 1 0\n3 0 1 2\n";
+  }
+  ExecutorConfig c = config();
+  c.model_roots = {dir};
+  c.max_triangles = 300000;
+  SimExecutor big(c);
+  execute_request b = cylinder_request(m);
+  b.mesh = quadgrasp::mesh_data{};
+  b.uri = "big.ply";
+  b.object_id = "big";
+  Recorder rec2;
+  const trial_result t = big.execute(b, rec2.sink());
+  EXPECT_EQ(t.status, S::ERROR_TOO_LARGE) << t.message;
+  EXPECT_NE(t.message.find("more than the limit of 300000"), std::string::npos) << t.message;
+}
+
 TEST(Executor, UnreachableIsATrialThatRanAndFailed) {
   const Mesh m = testutil::cylinder(0.03, 0.12);
   execute_request r = cylinder_request(m);

@@ -102,8 +102,8 @@ void check_ply_header(const std::string& path, std::size_t max_triangles) {
                        "\", not a whole number");
       const double per = what == "face" ? (binary ? 13.0 : 6.0) : (binary ? 12.0 : 6.0);
       if (what == "face" && c > static_cast<double>(max_triangles))
-        fail(path, "has " + count + " faces in its PLY header, more than the limit of " + std::to_string(max_triangles) +
-                       " triangles");
+        throw MeshTooLargeError(quoted(path) + ": has " + count + " faces in its PLY header, more than the limit of " +
+                                std::to_string(max_triangles) + " triangles");
       if (c * per > static_cast<double>(size))
         fail(path, "cannot be read as a mesh: its PLY header announces " + count + " " + what + " elements, more than its " +
                        std::to_string(size) + " bytes can hold (the file is truncated or corrupt)");
@@ -189,6 +189,7 @@ RawMesh import_isolated(const std::string& path, std::size_t max_triangles, std:
   }
   const int code = WIFEXITED(status) ? WEXITSTATUS(status) : -1;
   if (code == 3) throw MeshError(printable(message));  // the import's own MeshError
+  if (code == 6) throw MeshTooLargeError(printable(message));
   if (code == 4) fail(path, "cannot be read as a mesh: " + message);
   if (code != 0) fail(path, "cannot be read as a mesh: the import helper failed (exit " + std::to_string(code) + ")" +
                                 (message.empty() ? "" : ": " + message));

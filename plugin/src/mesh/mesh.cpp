@@ -482,7 +482,10 @@ Mesh build_mesh(std::vector<Eigen::Vector3d> vertices, std::vector<Eigen::Vector
   }
   if (tris.empty()) {
     fail(source, "no non-degenerate triangles: all " + std::to_string(report.input_triangles) +
-                     " triangles have zero area or repeat a vertex after welding");
+                     " triangles have zero area or repeat a vertex after welding" +
+                     (options.scale != 1.0 ? " at scale " + fmt(options.scale) +
+                                                 " (is the scale meant? a scale this small merges the vertices)"
+                                           : std::string()));
   }
 
   // Keep the referenced representatives, in their original order.

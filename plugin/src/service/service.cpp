@@ -210,6 +210,14 @@ PlannerSettings settings_from_message(const quadgrasp::planner_settings& m, cons
   if (m.num_error_levels < 0) throw PlanError("planner settings: num_error_levels is negative");
   if (m.num_error_levels > 0) {
     s.error_levels.assign(m.error_levels_m.begin(), m.error_levels_m.end());
+    for (std::size_t i = 0; i < s.error_levels.size(); ++i) {
+      const double e = s.error_levels[i];
+      if (!(e > 0 && e <= 0.1))
+        throw PlanError("planner settings: error_levels_m[" + std::to_string(i) + "] must be in (0, 0.1] m, got " + num(e));
+      if (i > 0 && !(e > s.error_levels[i - 1]))
+        throw PlanError("planner settings: error_levels_m must be finest first (increasing), got " + num(s.error_levels[i - 1]) +
+                        " then " + num(e));
+    }
   }
   finite(m.pad_depth_m, "pad_depth_m");
   if (m.pad_depth_m != 0) s.pad_depth = m.pad_depth_m;
@@ -273,8 +281,16 @@ PlannerSettings settings_from_message(const quadgrasp::planner_settings& m, cons
   }
   s.support_plane = !m.no_support_plane;
   finite(m.support_plane_height_m, "support_plane_height_m");
+  if (std::abs(m.support_plane_height_m) > 10.0)
+    throw PlanError("planner settings: support_plane_height_m must be within 10 m of the arm's base, got " +
+                    num(m.support_plane_height_m));
   if (m.support_plane_height_m != 0) s.support_plane_height = m.support_plane_height_m;
-  for (int i = 0; i < 3; ++i) finite(m.placement_position_m[i], "placement_position_m");
+  for (int i = 0; i < 3; ++i) {
+    finite(m.placement_position_m[i], "placement_position_m");
+    if (std::abs(m.placement_position_m[i]) > 10.0)
+      throw PlanError("planner settings: placement_position_m must be within 10 m of the arm's base (the PA10 reaches "
+                      "about 1 m), got " + num(m.placement_position_m[i]) + " in component " + std::to_string(i));
+  }
   for (int i = 0; i < 4; ++i) finite(m.placement_quaternion[i], "placement_quaternion");
   const Eigen::Vector3d p(m.placement_position_m[0], m.placement_position_m[1], m.placement_position_m[2]);
   const Eigen::Vector4d q(m.placement_quaternion[0], m.placement_quaternion[1], m.placement_quaternion[2],

@@ -149,6 +149,41 @@ TEST(Settings, GripperOverridesKeepTheGripperConsistent) {
   EXPECT_EQ(z.friction_mu, d.friction_mu);
 }
 
+TEST(Settings, OutOfRangeScenesAndLevelsAreRefusedNamingTheField) {
+  // Issue 17, item 8: these planned to 0 valid candidates instead of saying what was wrong.
+  const PlannerSettings d;
+  auto refused = [&](const quadgrasp::planner_settings& m, const std::string& words) {
+    try {
+      settings_from_message(m, d);
+      ADD_FAILURE() << "accepted: " << words;
+    } catch (const PlanError& e) {
+      EXPECT_NE(std::string(e.what()).find(words), std::string::npos) << e.what();
+    }
+  };
+  quadgrasp::planner_settings m{};
+  m.error_levels_m = {0.002, 0.001};
+  m.num_error_levels = 2;
+  refused(m, "error_levels_m must be finest first (increasing), got 0.002 then 0.001");
+  m.error_levels_m = {0.001, 0.5};
+  refused(m, "error_levels_m[1] must be in (0, 0.1] m");
+  quadgrasp::planner_settings p{};
+  p.placement_position_m[0] = 1e30;
+  refused(p, "placement_position_m must be within 10 m");
+  quadgrasp::planner_settings h{};
+  h.support_plane_height_m = 1e30;
+  refused(h, "support_plane_height_m must be within 10 m");
+  quadgrasp::planner_settings g{};
+  g.gripper_json = "{\"format\": \"quadgrasp-gripper-1\"";
+  refused(g, "gripper_json: not valid JSON");
+  g.gripper_json = std::string(70000, ' ');
+  refused(g, "gripper_json is 70000 bytes");
+  // Finest first is accepted, and the levels kept.
+  quadgrasp::planner_settings ok{};
+  ok.error_levels_m = {0.001, 0.002, 0.004};
+  ok.num_error_levels = 3;
+  EXPECT_EQ(settings_from_message(ok, d).error_levels, (std::vector<double>{0.001, 0.002, 0.004}));
+}
+
 TEST(Service, LoadValidatesAndEchoes) {
   TempDir root;
   write_ascii_ply(root.path / "snowman_mm.ply", snowman_soup(), 1000.0);

@@ -99,8 +99,10 @@ add_custom_command(
   COMMAND ${CMAKE_COMMAND} -E rm -rf "${_qg_cpp_dir}/quadgrasp" "${_qg_py_dir}/quadgrasp"
   COMMAND ${CMAKE_COMMAND} -E make_directory "${_qg_cpp_dir}" "${_qg_py_dir}"
   COMMAND "${QG_LCM_GEN_CPP}" -x --cpp-std c++11 --cpp-hpath "${_qg_cpp_dir}" ${_qg_lcm_files}
+  COMMAND ${CMAKE_COMMAND} -DDIR=${_qg_cpp_dir} -P "${CMAKE_CURRENT_SOURCE_DIR}/harden.cmake"
   COMMAND "${QG_LCM_GEN}" -p --ppath "${_qg_py_dir}" ${_qg_lcm_files}
   DEPENDS ${_qg_lcm_files} "${QG_LCM_GEN}" "${QG_LCM_GEN_CPP}" "${CMAKE_CURRENT_LIST_FILE}"
+          "${CMAKE_CURRENT_SOURCE_DIR}/harden.cmake"
   COMMENT "lcm-gen: ${CMAKE_CURRENT_SOURCE_DIR}/*.lcm -> C++ and Python"
   VERBATIM)
 

@@ -16,6 +16,16 @@ target_link_libraries(lcmtypes_roundtrip_test PRIVATE quadgrasp_lcmtypes GTest::
 target_compile_options(lcmtypes_roundtrip_test PRIVATE ${QG_WARNINGS})
 add_test(NAME lcmtypes_roundtrip_test COMMAND lcmtypes_roundtrip_test)
 
+# The mutation fuzzer of the readers of hostile input (config files, bus messages); the mesh
+# import is fuzzed by hostile_meshes. scripts/fuzz runs it longer.
+add_executable(qg_fuzz_readers cpp/fuzz_readers.cpp)
+target_include_directories(qg_fuzz_readers PRIVATE "${QG_TESTS_COMMON}")
+target_link_libraries(qg_fuzz_readers PRIVATE quadgrasp quadgrasp_sim quadgrasp_lcmtypes)
+target_compile_options(qg_fuzz_readers PRIVATE ${QG_WARNINGS})
+target_compile_definitions(qg_fuzz_readers PRIVATE QG_SOURCE_DIR="${PROJECT_SOURCE_DIR}")
+add_test(NAME fuzz_readers COMMAND qg_fuzz_readers 3 1 WORKING_DIRECTORY ${CMAKE_CURRENT_BINARY_DIR})
+set_tests_properties(fuzz_readers PROPERTIES TIMEOUT 300)
+
 # The bus probe (publisher / echo peer), built with the normal build.
 add_executable(qg_bus_probe bus/qg_bus_probe.cpp)
 target_include_directories(qg_bus_probe PRIVATE "${QG_TESTS_COMMON}")

@@ -60,8 +60,13 @@ def test_the_teapot_that_crashed_assimp_is_a_clean_error(tmp_path):
         r.stderr
 
 
+N = int(os.environ.get("QG_FUZZ_MUTANTS", "0"))  # scripts/fuzz: more, and another seed
+SEED = int(os.environ.get("QG_FUZZ_SEED", "0"))
+
+
 @pytest.mark.parametrize("tool,n,seed", [(PLAN, 60, 1), (APPROX, 90, 2)], ids=["plan", "approx"])
 def test_mutated_plys_never_crash_a_tool(tmp_path, tool, n, seed):
+    n, seed = (N or n), (seed + SEED)
     files = mutants(tmp_path, n, seed)
     outcomes = {"error": 0, "ok": 0}
     for f in files:

@@ -301,6 +301,24 @@ def test_hostile_input_gets_error_replies_and_the_daemon_stays_up(daemon, client
         full = load_bytes("h-trunc", "bowl2", uri="objects/bowl.ply")
         r = one("QG_OBJECT_LOAD", full[: len(full) - 7], "h-trunc")
         assert r.status == S.ERROR_BAD_REQUEST and "truncated" in r.message
+        # lengths that lcm-gen's C++ decoder trusted (lcmtypes/harden.cmake): a string of length
+        # INT_MIN (it read 2 GB past the buffer: SIGSEGV), a mesh claiming 2^31 - 1 coordinates
+        # in a 100-byte message (it allocated and zeroed 16 GB before reading them)
+        import struct
+        good = load_bytes("h-strlen", "bowl3", uri="objects/bowl.ply")
+        # fingerprint, utime, request_id, sender, target: object_id's length next (the request's
+        # prefix still reads, so the reply can be addressed)
+        at = 8 + 8 + sum(4 + len(x) + 1 for x in ("h-strlen", "raw", "qgtest-planner"))
+        bad = good[:at] + struct.pack(">i", -2 ** 31) + good[at + 4:]
+        r = one("QG_OBJECT_LOAD", bad, "h-strlen")
+        assert r.status == S.ERROR_BAD_REQUEST, r.message
+        m = quadgrasp.object_load.decode(load_bytes("h-coords", "bowl4"))
+        m.mesh.num_vertices = 0x11223344  # a marker: num_coords follows it
+        enc = bytearray(m.encode())
+        nv = enc.find(struct.pack(">i", 0x11223344))
+        enc[nv:nv + 8] = struct.pack(">ii", 2 ** 31 - 1, 2 ** 31 - 1)
+        r = one("QG_OBJECT_LOAD", bytes(enc), "h-coords")
+        assert r.status == S.ERROR_BAD_REQUEST, r.message
         # wrong fingerprint: a plan_request on the object_load channel
         r = one("QG_OBJECT_LOAD", plan_bytes("h-fp", "bowl"), "h-fp")
         assert r.status == S.ERROR_BAD_REQUEST and "wrong fingerprint" in r.message

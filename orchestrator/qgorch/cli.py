@@ -49,6 +49,17 @@ def _reexec_in_private_bus(argv):
     # Ctrl-C goes to the whole foreground group; the inner command handles it.
     signal.signal(signal.SIGINT, lambda *_: None)  # not SIG_IGN: that would be inherited
     rc = subprocess.call(cmd, env=env)
+    # A signal, as the shell reports it (128 + N) or as Python does (-N): say which, and exit
+    # 128 + N (not sys.exit(-9), which the shell sees as 247).
+    sig = -rc if rc < 0 else (rc - 128 if 128 < rc < 160 else 0)
+    if sig:
+        try:
+            name = signal.Signals(sig).name
+        except ValueError:
+            name = f"signal {sig}"
+        print(f"quadgrasp: the run's process ended by {name} (signal {sig}); the trials finished so far "
+              f"are in its results.jsonl (continue with --resume)", file=sys.stderr)
+        sys.exit(128 + sig)
     sys.exit(rc if rc != 125 else EXIT_SETUP)
 
 
@@ -170,6 +181,8 @@ def cmd_trial(args, raw_argv, script_path=None, only=None):
         if sup:
             sup.wait_ready(client)
             meta["processes"] = {r: {"instance_id": p.instance_id, "argv": p.argv} for r, p in sup.procs.items()}
+            part["processes"] = meta["processes"]
+            rn.write_atomic(meta_path, json.dumps(meta, indent=2).encode())  # known now, also if killed
         else:
             client.wait_for_planner(timeout=20)
             client.wait_for_executor(timeout=20)

@@ -17,8 +17,10 @@ import qgbus  # noqa: E402
 
 
 def leftovers(tag):
-    out = subprocess.run(["ps", "-eo", "pid,args"], capture_output=True, text=True).stdout
-    return [line for line in out.splitlines() if tag in line and "ps -eo" not in line]
+    # -ww: the whole command line (without it, ps cuts lines to 80 columns when not on a terminal,
+    # and a path late in a command line would never match)
+    out = subprocess.run(["ps", "-eww", "-o", "pid,args"], capture_output=True, text=True).stdout
+    return [line for line in out.splitlines() if tag in line and "ps -eww" not in line]
 
 
 def test_ctrl_c_from_a_terminal_stops_cleanly(tmp_path):
@@ -49,6 +51,41 @@ def test_ctrl_c_from_a_terminal_stops_cleanly(tmp_path):
     assert meta["interrupted"] is True
     time.sleep(0.5)
     assert not leftovers(str(run)), leftovers(str(run))  # lcm-logger wrote into the run folder
+    for role in ("planner", "sim"):
+        instance = meta["processes"][role]["instance_id"]
+        assert not leftovers(instance), leftovers(instance)
+
+
+def test_the_run_killed_by_a_signal_is_reported_with_the_signal(tmp_path):
+    """The run's own process (inside the private bus the command brings up) killed with SIGKILL:
+    the command says which signal and exits 128 + 9, and the run's planner, simulator and
+    logger die with it (issue 17 item 6)."""
+    script = tmp_path / "long.yaml"
+    script.write_text(textwrap.dedent("""
+        name: long
+        trial: {grip_force_n: 10, hold_time_s: 20, max_sim_time_s: 60, disturb: none}
+        select: [{best: convex}]
+        objects:
+          - mesh: duck
+            trial: {repeats: 40}
+        """))
+    run = tmp_path / "run"
+    p = subprocess.Popen([sys.executable, "-m", "qgorch.cli", "trial", str(script), "--run", str(run)], cwd=REPO,
+                         stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True, start_new_session=True)
+    results = run / "results.jsonl"
+    deadline = time.monotonic() + 120
+    while time.monotonic() < deadline and not (results.exists() and results.read_text().strip()):
+        time.sleep(0.05)
+    inner = [int(line.split()[0]) for line in leftovers(str(script))
+             if "qgorch.cli trial" in line and int(line.split()[0]) != p.pid and "privbus" not in line]
+    assert inner, leftovers(str(script))
+    os.kill(inner[-1], signal.SIGKILL)
+    out, _ = p.communicate(timeout=60)
+    assert p.returncode == 128 + 9, (p.returncode, out)
+    assert "ended by SIGKILL (signal 9)" in out, out
+    time.sleep(1.0)
+    assert not leftovers(str(run)), leftovers(str(run))  # lcm-logger wrote into the run folder
+    meta = json.loads((run / "run.json").read_text())
     for role in ("planner", "sim"):
         instance = meta["processes"][role]["instance_id"]
         assert not leftovers(instance), leftovers(instance)

@@ -89,3 +89,25 @@ def test_the_run_killed_by_a_signal_is_reported_with_the_signal(tmp_path):
     for role in ("planner", "sim"):
         instance = meta["processes"][role]["instance_id"]
         assert not leftovers(instance), leftovers(instance)
+
+
+def test_scripts_demo_on_one_object(tmp_path):
+    """The README's main command, on one object (issue 16 item 7): scripts/demo with the duck
+    approximates it, plans it and runs `quadgrasp demo --objects duck` on a private bus of its own;
+    every output it names is there."""
+    out = tmp_path / "out"
+    env = dict(os.environ, QG_OUT=str(out), QG_DEMO_OBJECTS="duck")
+    p = subprocess.run([os.path.join(REPO, "scripts", "demo"), os.path.join(REPO, "models", "objects", "duck.ply")],
+                       cwd=REPO, env=env, capture_output=True, text=True, timeout=900)
+    assert p.returncode == 0, p.stdout[-3000:] + p.stderr[-3000:]
+    approx = json.loads((out / "approx" / "approximation.json").read_text())
+    assert [o["object"] for o in approx["objects"]] == ["duck"], approx.keys()
+    assert list((out / "approx").glob("*.png")), "no picture of the clustering"
+    plan = json.loads((out / "plan" / "plan.json").read_text())
+    assert [o["name"] for o in plan] == ["duck"] and plan[0]["status"] == "ok", plan[0].get("message")
+    runs = list((out / "runs").glob("demo-*"))
+    assert len(runs) == 1, runs
+    res = [json.loads(x) for x in (runs[0] / "results.jsonl").read_text().splitlines() if x.strip()]
+    assert [r["key"].split("/")[1] for r in res] == ["best-convex", "best-constriction"], res
+    assert all(r["status"] == "OK" for r in res), res
+    assert (runs[0] / "report.html").exists() and (runs[0] / "bus.lcmlog").exists()

@@ -76,6 +76,14 @@ set_tests_properties(script_fuzz PROPERTIES
   ENVIRONMENT "PYTHONPATH=${QG_LCMTYPES_PYTHON_DIR}:${PROJECT_SOURCE_DIR}/orchestrator;PYTHONDONTWRITEBYTECODE=1"
   TIMEOUT 300)
 
+# scripts/bench --quick as users run it: the table, the merged JSON (mechanism only; no speed
+# assertion). About 45 s.
+add_test(NAME bench_quick
+  COMMAND ${_qg_pytest} "${CMAKE_CURRENT_SOURCE_DIR}/python/test_bench_cli.py")
+set_tests_properties(bench_quick PROPERTIES
+  ENVIRONMENT "PYTHONDONTWRITEBYTECODE=1;QG_SOURCE_DIR=${PROJECT_SOURCE_DIR};QG_BUILD_DIR=${PROJECT_BINARY_DIR}"
+  TIMEOUT 900 RUN_SERIAL TRUE)
+
 add_test(NAME models_python
   COMMAND ${_qg_pytest} "${PROJECT_SOURCE_DIR}/models/test_models.py")
 set_tests_properties(models_python PROPERTIES ENVIRONMENT "${_qg_py_env}" TIMEOUT 300)

@@ -82,7 +82,12 @@ struct Seen {
   std::size_t content_hash = 0;
   bool done = false;
   std::vector<uint8_t> result;
+  // For a repeat (the requester lost them): the trial's pictures and its last status, kept for
+  // the latest kKeepExtras finished trials only (pictures are hundreds of KB each).
+  std::vector<std::vector<uint8_t>> snapshots;
+  std::vector<uint8_t> final_status;
 };
+constexpr std::size_t kKeepExtras = 8;
 
 class Daemon {
  public:
@@ -166,7 +171,8 @@ class Daemon {
   }
 
   /// Publishes the terminal result, stores it for repeats, counts it.
-  void finish(const Job& j, const quadgrasp::trial_result& result) {
+  void finish(const Job& j, const quadgrasp::trial_result& result,
+              std::vector<std::vector<uint8_t>> snapshots = {}, std::vector<uint8_t> final_status = {}) {
     std::vector<uint8_t> bytes = encode(result);
     publish_raw(ch_result_, bytes);
     if (result.status == S::OK) ++done_;
@@ -176,6 +182,18 @@ class Daemon {
     if (it != seen_.end()) {
       it->second.done = true;
       it->second.result = std::move(bytes);
+      it->second.snapshots = std::move(snapshots);
+      it->second.final_status = std::move(final_status);
+      extras_order_.push_back(j.key);
+      while (extras_order_.size() > kKeepExtras) {  // older trials keep their result only
+        auto old = seen_.find(extras_order_.front());
+        if (old != seen_.end()) {
+          old->second.snapshots.clear();
+          old->second.snapshots.shrink_to_fit();
+          old->second.final_status.clear();
+        }
+        extras_order_.pop_front();
+      }
     }
   }
 
@@ -234,7 +252,13 @@ class Daemon {
       }
       quadgrasp::trial_result again{};
       const std::vector<uint8_t> stored = s.result;
+      const std::vector<std::vector<uint8_t>> pictures = s.snapshots;
+      const std::vector<uint8_t> last = s.final_status;
       lk.unlock();
+      // What the requester may have lost with the result: the pictures and the last status
+      // (DONE or FAILED), as they were, then the result.
+      for (const auto& b : pictures) publish_raw(ch_snap_, b);
+      if (!last.empty()) publish_raw(ch_status_, last);
       if (qgbus::decode(again, stored.data(), static_cast<int>(stored.size())) >= 0) {
         again.message = "repeat of an answered request (not run again): " + again.message;
         again.utime = now_us();
@@ -253,7 +277,7 @@ class Daemon {
                                        std::to_string(pending - 1) + " queued (queue limit " +
                                        std::to_string(o_.queue) + "); retry later or on another executor");
     }
-    seen_[j.key] = Seen{h, false, {}};
+    seen_[j.key] = Seen{h, false, {}, {}, {}};
     seen_order_.push_back(j.key);
     while (seen_order_.size() > 1024) {
       auto old = seen_.find(seen_order_.front());
@@ -273,13 +297,23 @@ class Daemon {
 
   void work() {
     quadgrasp::sim::ExecutorSink sink;
-    sink.status = [this](const quadgrasp::execute_status& s) { publish_raw(ch_status_, encode(s)); };
+    std::vector<std::vector<uint8_t>> snaps;  // this job's pictures and last status (worker thread only)
+    std::vector<uint8_t> last_status;
+    sink.status = [this, &last_status](const quadgrasp::execute_status& s) {
+      std::vector<uint8_t> b = encode(s);
+      publish_raw(ch_status_, b);
+      if (s.phase == quadgrasp::execute_status::DONE || s.phase == quadgrasp::execute_status::FAILED) last_status = b;
+    };
     sink.arm_state = [this](const quadgrasp::arm_state& a) {
       publish_raw(ch_arm_, encode(a));
       std::lock_guard<std::mutex> lk(mu_);
       last_arm_ = a;
     };
-    sink.snapshot = [this](const quadgrasp::snapshot& s) { publish_raw(ch_snap_, encode(s)); };
+    sink.snapshot = [this, &snaps](const quadgrasp::snapshot& s) {
+      std::vector<uint8_t> b = encode(s);
+      publish_raw(ch_snap_, b);
+      snaps.push_back(std::move(b));
+    };
     for (;;) {
       Job j;
       {
@@ -293,12 +327,14 @@ class Daemon {
       }
       const auto t0 = Clock::now();
       quadgrasp::trial_result res;
+      snaps.clear();
+      last_status.clear();
       try {
         res = exec_.execute(j.request, sink, &cancel_);
       } catch (const std::exception& e) {
         res = exec_.error_result(j.request, S::ERROR_INTERNAL, std::string("internal error: ") + e.what());
       }
-      finish(j, res);
+      finish(j, res, std::move(snaps), std::move(last_status));
       meshes_ = exec_.meshes_cached();
       std::ostringstream line;
       line << "execute " << j.request.request_id << " from " << j.request.sender << " (" << j.request.object_id
@@ -374,6 +410,7 @@ class Daemon {
   std::deque<std::string> seen_order_;
   quadgrasp::arm_state last_arm_{};
   std::atomic<int64_t> done_{0}, failed_{0};
+  std::deque<std::string> extras_order_;  // the finished trials that keep their pictures, oldest first
   std::atomic<std::size_t> meshes_{0};
 };
 

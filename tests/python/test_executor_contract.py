@@ -178,7 +178,12 @@ def test_a_repeat_is_answered_from_the_stored_result(client):
     again = run(client, request_id=first.request_id)  # identical content, same id
     assert again.result.message.startswith("repeat"), again.result.message
     assert again.result.max_torque_sustained_nm == first.result.max_torque_sustained_nm
-    assert not again.statuses  # not run again: no progress messages
+    # Not run again: no new progress; an executor may re-send the run's last status and its
+    # pictures as they were (the simulator does, docs/executor.md), nothing else.
+    assert len(again.statuses) <= 1, [st.phase for st in again.statuses]
+    if again.statuses:
+        assert (again.statuses[0].phase, again.statuses[0].utime) == (first.statuses[-1].phase,
+                                                                       first.statuses[-1].utime)
     other = run(client, request_id=first.request_id, grip_force_n=20.0, check=False)
     assert other.result.status == S.ERROR_DUPLICATE, other.result.message
 

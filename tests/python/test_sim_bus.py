@@ -521,12 +521,30 @@ def test_repeat_and_duplicate(planned, sim, raw):
         assert getattr(again, f) == getattr(first, f), f
     time.sleep(0.5)
     assert raw.heartbeat(SIM_ID).requests_done == done_before, "the repeat was run again"
-    assert len(raw.statuses_for("dup-1", "raw")) == n_status, "the repeat streamed a new run"
+    # The repeat re-sends what the requester may have lost with the result: the last status
+    # (DONE, the very message of the run: same time stamp), and the pictures (none asked here);
+    # no new run streams.
+    sts = raw.statuses_for("dup-1", "raw")
+    assert len(sts) == n_status + 1, [PHASES[st.phase] for st in sts]
+    assert PHASES[sts[-1].phase] == "DONE" and sts[-1].utime == sts[n_status - 1].utime, \
+        [(PHASES[st.phase], st.utime) for st in sts]
     other = request_msg("dup-1", planned, hold_time_s=2.0)
     got = raw.send(other.encode(), "dup-1")
     assert len(got) == 1 and got[0].status == S.ERROR_DUPLICATE and "other content" in got[0].message, \
         [(g.status, g.message) for g in got]
     assert sim.alive()
+
+
+def test_a_repeat_gets_the_pictures_and_the_last_status_again(planned, sim, client):
+    """A requester that lost the stream (it asks again with the same request) gets the stored
+    result and, with it, the trial's pictures and its last status as they were (issue 17 item 8)."""
+    first = tokkuri(client, planned, request_id="pic-1", snapshot_phases=("LIFT", "DONE"))
+    assert first.result.status == S.OK and len(first.snapshots) == 2, first.result.message
+    again = tokkuri(client, planned, request_id="pic-1", snapshot_phases=("LIFT", "DONE"))
+    assert again.result.message.startswith("repeat"), again.result.message
+    assert [s.phase for s in again.snapshots] == [s.phase for s in first.snapshots]
+    assert [bytes(s.data) for s in again.snapshots] == [bytes(s.data) for s in first.snapshots]
+    assert again.statuses and PHASES[again.statuses[-1].phase] == "DONE"
 
 
 def test_kill9_during_trial_then_restart(planned):

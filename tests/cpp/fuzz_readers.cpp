@@ -1,4 +1,4 @@
-// qg_fuzz_readers [SECONDS_PER_TARGET] [SEED]: a mutation fuzzer (issue 17, item 2) for the
+// qg_fuzz_readers [SECONDS_PER_TARGET] [SEED] [TARGET]: a mutation fuzzer (issue 17, item 2) for the
 // project's readers of hostile input, each fed from a seed corpus of the bundled files:
 //   gripper    parse_gripper (models/gripper.json)               only GripperError may come out
 //   arm        load_arm (models/pa10.json)                       only ArmError
@@ -144,35 +144,37 @@ bool decodes(const std::string& s, T* out) {
 int main(int argc, char** argv) {
   const double seconds = argc > 1 ? std::atof(argv[1]) : 3.0;
   const std::uint64_t seed = argc > 2 ? std::strtoull(argv[2], nullptr, 10) : 1;
+  const std::string only = argc > 3 ? argv[3] : "";  // one target (to run them side by side)
+  auto want = [&](const char* t) { return only.empty() || only == t; };
   if (!(seconds > 0)) {
     std::fprintf(stderr, "usage: qg_fuzz_readers [SECONDS_PER_TARGET > 0] [SEED]\n");
     return 2;
   }
   const std::string src = QG_SOURCE_DIR;
   std::printf("qg_fuzz_readers: %.0f s per target, seed %llu\n", seconds, static_cast<unsigned long long>(seed));
-  const std::string tmp = "qg_fuzz_input.json";
+  const std::string tmp = "qg_fuzz_input" + only + ".json";
 
-  fuzz("gripper", {read(src + "/models/gripper.json")}, seconds, seed,
+  if (want("gripper")) fuzz("gripper", {read(src + "/models/gripper.json")}, seconds, seed,
        [](const std::string& s) { (void)quadgrasp::parse_gripper(s, "fuzz"); });
-  fuzz("arm", {read(src + "/models/pa10.json")}, seconds, seed + 1, [&](const std::string& s) {
+  if (want("arm")) fuzz("arm", {read(src + "/models/pa10.json")}, seconds, seed + 1, [&](const std::string& s) {
     std::ofstream(tmp, std::ios::binary | std::ios::trunc) << s;
     (void)quadgrasp::load_arm(tmp);
   });
-  fuzz("physics", {read(src + "/sim/config/physics.json")}, seconds, seed + 2, [&](const std::string& s) {
+  if (want("physics")) fuzz("physics", {read(src + "/sim/config/physics.json")}, seconds, seed + 2, [&](const std::string& s) {
     std::ofstream(tmp, std::ios::binary | std::ios::trunc) << s;
     (void)quadgrasp::sim::load_physics_config(tmp);
   });
   const std::string service_seed =
       "{\"instance_id\": \"p\", \"model_roots\": [\"" + src + "/models\"], \"gripper_file\": \"\", "
       "\"max_triangles\": 20000, \"max_objects\": 4}";
-  fuzz("service", {service_seed}, seconds, seed + 3,
+  if (want("service")) fuzz("service", {service_seed}, seconds, seed + 3,
        [](const std::string& s) { (void)quadgrasp::ServiceConfig::from_json(s); });
 
   const std::vector<std::string> msgs = {encoded<quadgrasp::plan_request>(3), encoded<quadgrasp::object_load>(4),
                                          encoded<quadgrasp::execute_request>(5), encoded<quadgrasp::snapshot_request>(6),
                                          encoded<quadgrasp::grasp_plan>(7), encoded<quadgrasp::trial_result>(8),
                                          encoded<quadgrasp::arm_state>(9)};
-  fuzz("messages", msgs, seconds, seed + 4, [&](const std::string& s) {
+  if (want("messages")) fuzz("messages", msgs, seconds, seed + 4, [&](const std::string& s) {
     quadgrasp::plan_request pr{};
     if (decodes(s, &pr)) (void)quadgrasp::settings_from_message(pr.settings, quadgrasp::PlannerSettings{});
     quadgrasp::execute_request er{};

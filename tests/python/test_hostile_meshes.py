@@ -80,3 +80,44 @@ def test_mutated_plys_never_crash_a_tool(tmp_path, tool, n, seed):
         outcomes["error" if ("error" in text or r.returncode != 0) else "ok"] += 1
     print(f"{tool.name}: {n} mutated files, {outcomes}")
     assert outcomes["error"] > n // 3  # the mutations do break most files
+
+
+@pytest.mark.parametrize("fmt", ["stl", "obj", "off"])
+def test_other_formats_mutated_never_crash_the_planner(tmp_path, fmt):
+    """The same for the other formats users bring (issue 17 item 2: each format): the duck and the
+    teapot exported by trimesh, then byte-mutated and truncated."""
+    import trimesh
+    seeds = []
+    for name in ("duck", "teapot"):
+        m = trimesh.load(ROOT / "models" / "objects" / f"{name}.ply", force="mesh", process=False)
+        seeds.append(m.export(file_type=fmt))
+    rng = random.Random(5 + SEED)
+    n = N or 30
+    crashes = []
+    for k in range(n):
+        b = bytearray(seeds[k % 2] if isinstance(seeds[k % 2], bytes) else seeds[k % 2].encode())
+        if k % 3 == 0:
+            b = b[:rng.randrange(50, len(b))]
+        else:
+            for _ in range(rng.randrange(1, 40)):
+                i = rng.randrange(0, 300) if k % 3 == 1 else rng.randrange(0, len(b))
+                b[i] = rng.randrange(256)
+        f = tmp_path / f"m{k:03d}.{fmt}"
+        f.write_bytes(bytes(b))
+        r = subprocess.run([str(PLAN), str(f)], capture_output=True, timeout=300)
+        if r.returncode < 0:
+            crashes.append((f.name, -r.returncode))
+        assert r.returncode in (0, 1) or r.returncode < 0, (f.name, r.returncode, r.stderr[-300:])
+    assert not crashes, crashes
+
+
+def test_a_binary_stl_header_is_checked_before_the_import(tmp_path):
+    import struct
+    f = tmp_path / "huge.stl"
+    f.write_bytes(b"\0" * 80 + struct.pack("<I", 3_000_000) + b"\0" * 50)
+    r = subprocess.run([str(PLAN), str(f)], capture_output=True, text=True, timeout=60)
+    assert r.returncode == 1 and "3000000 triangles in its binary STL header, more than the limit" in r.stderr, r.stderr
+    f.write_bytes(b"\0" * 80 + struct.pack("<I", 1000) + b"\0" * 50)
+    r = subprocess.run([str(PLAN), str(f)], capture_output=True, text=True, timeout=60)
+    assert r.returncode == 1 and "announces 1000 triangles, more than its 134 bytes hold" in r.stderr, r.stderr
+

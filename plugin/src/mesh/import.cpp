@@ -12,6 +12,7 @@
 #include <sys/wait.h>
 #include <unistd.h>
 
+#include <cctype>
 #include <cerrno>
 #include <chrono>
 #include <cstdint>
@@ -115,8 +116,33 @@ void check_ply_header(const std::string& path, std::size_t max_triangles) {
 
 }  // namespace
 
+// A binary STL: an 80-byte header, a uint32 triangle count, 50 bytes per triangle. The count
+// against the limit, and against the size when the file is binary (an ASCII STL starts with
+// "solid" and has no count; a binary one may too, so only a size that matches decides).
+static void check_stl_header(const std::string& path, std::size_t max_triangles) {
+  std::string ext = std::filesystem::path(path).extension().string();
+  for (char& c : ext) c = static_cast<char>(std::tolower(static_cast<unsigned char>(c)));
+  if (ext != ".stl") return;
+  const auto size = std::filesystem::file_size(path);
+  std::ifstream in(path, std::ios::binary);
+  char head[84];
+  if (size < 84 || !in.read(head, 84)) return;
+  std::uint32_t n = 0;
+  std::memcpy(&n, head + 80, 4);  // little-endian by the format; this machine's order too (x86, ARM)
+  const bool ascii = std::string(head, 5) == "solid" && 84 + 50ull * n != size;
+  if (ascii) return;
+  if (n > max_triangles)
+    throw MeshTooLargeError(quoted(path) + ": has " + std::to_string(n) +
+                            " triangles in its binary STL header, more than the limit of " +
+                            std::to_string(max_triangles));
+  if (84 + 50ull * n > size)
+    fail(path, "cannot be read as a mesh: its binary STL header announces " + std::to_string(n) +
+                   " triangles, more than its " + std::to_string(size) + " bytes hold (the file is truncated)");
+}
+
 RawMesh import_isolated(const std::string& path, std::size_t max_triangles, std::string* note) {
   check_ply_header(path, max_triangles);
+  check_stl_header(path, max_triangles);
   const std::string helper = helper_path();
   if (helper.empty()) {
     if (note) *note = "imported in this process: the import helper quadgrasp_mesh_import was not found";

@@ -116,7 +116,7 @@ def test_a_binary_stl_header_is_checked_before_the_import(tmp_path):
     f = tmp_path / "huge.stl"
     f.write_bytes(b"\0" * 80 + struct.pack("<I", 3_000_000) + b"\0" * 50)
     r = subprocess.run([str(PLAN), str(f)], capture_output=True, text=True, timeout=60)
-    assert r.returncode == 1 and "3000000 triangles in its binary STL header, more than the limit" in r.stderr, r.stderr
+    assert r.returncode == 1 and "has 3000000 triangles, more than the limit of 2000000" in r.stderr, r.stderr
     f.write_bytes(b"\0" * 80 + struct.pack("<I", 1000) + b"\0" * 50)
     r = subprocess.run([str(PLAN), str(f)], capture_output=True, text=True, timeout=60)
     assert r.returncode == 1 and "announces 1000 triangles, more than its 134 bytes hold" in r.stderr, r.stderr

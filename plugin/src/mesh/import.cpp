@@ -132,9 +132,8 @@ static void check_stl_header(const std::string& path, std::size_t max_triangles)
   const bool ascii = std::string(head, 5) == "solid" && 84 + 50ull * n != size;
   if (ascii) return;
   if (n > max_triangles)
-    throw MeshTooLargeError(quoted(path) + ": has " + std::to_string(n) +
-                            " triangles in its binary STL header, more than the limit of " +
-                            std::to_string(max_triangles));
+    throw MeshTooLargeError(quoted(path) + ": has " + std::to_string(n) + " triangles, more than the limit of " +
+                            std::to_string(max_triangles) + "; raise max_triangles or simplify the mesh");  // as after an import
   if (84 + 50ull * n > size)
     fail(path, "cannot be read as a mesh: its binary STL header announces " + std::to_string(n) +
                    " triangles, more than its " + std::to_string(size) + " bytes hold (the file is truncated)");

@@ -23,8 +23,9 @@ def leftovers(tag):
     return [line for line in out.splitlines() if tag in line and "ps -eww" not in line]
 
 
-def test_ctrl_c_from_a_terminal_stops_cleanly(tmp_path):
-    assert not qgbus.in_private_bus(), "this test runs outside scripts/privbus"
+def start_long_run(tmp_path, results_before=1):
+    """`quadgrasp trial` of a long script (40 trials of 20 s holds) from outside a private bus;
+    returns (process, script path, run folder) once `results_before` trials are recorded."""
     script = tmp_path / "long.yaml"
     script.write_text(textwrap.dedent("""
         name: long
@@ -39,8 +40,16 @@ def test_ctrl_c_from_a_terminal_stops_cleanly(tmp_path):
                          stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True, start_new_session=True)
     results = run / "results.jsonl"
     deadline = time.monotonic() + 120
-    while time.monotonic() < deadline and not (results.exists() and len(results.read_text().splitlines()) >= 2):
+    while time.monotonic() < deadline and not (results.exists() and
+                                               len(results.read_text().splitlines()) >= results_before):
         time.sleep(0.05)
+    return p, script, run
+
+
+def test_ctrl_c_from_a_terminal_stops_cleanly(tmp_path):
+    assert not qgbus.in_private_bus(), "this test runs outside scripts/privbus"
+    p, script, run = start_long_run(tmp_path, results_before=2)
+    results = run / "results.jsonl"
     os.killpg(p.pid, signal.SIGINT)
     out, _ = p.communicate(timeout=60)
     lines = [json.loads(x) for x in results.read_text().splitlines() if x.strip()]
@@ -60,22 +69,7 @@ def test_the_run_killed_by_a_signal_is_reported_with_the_signal(tmp_path):
     """The run's own process (inside the private bus the command brings up) killed with SIGKILL:
     the command says which signal and exits 128 + 9, and the run's planner, simulator and
     logger die with it (issue 17 item 6)."""
-    script = tmp_path / "long.yaml"
-    script.write_text(textwrap.dedent("""
-        name: long
-        trial: {grip_force_n: 10, hold_time_s: 20, max_sim_time_s: 60, disturb: none}
-        select: [{best: convex}]
-        objects:
-          - mesh: duck
-            trial: {repeats: 40}
-        """))
-    run = tmp_path / "run"
-    p = subprocess.Popen([sys.executable, "-m", "qgorch.cli", "trial", str(script), "--run", str(run)], cwd=REPO,
-                         stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True, start_new_session=True)
-    results = run / "results.jsonl"
-    deadline = time.monotonic() + 120
-    while time.monotonic() < deadline and not (results.exists() and results.read_text().strip()):
-        time.sleep(0.05)
+    p, script, run = start_long_run(tmp_path)
     inner = [int(line.split()[0]) for line in leftovers(str(script))
              if "qgorch.cli trial" in line and int(line.split()[0]) != p.pid and "privbus" not in line]
     assert inner, leftovers(str(script))

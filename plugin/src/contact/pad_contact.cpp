@@ -1136,11 +1136,10 @@ PadContact contact_from_patches(const std::vector<QuadricPatch>& patches, const 
 
 namespace {
 
-// The mesh pressed by the pad: per triangle of `tris` (all when null) its vertices in pad
+// The mesh pressed by the pad: per triangle of `tris` its vertices in pad
 // coordinates (x along u, y along v, z along n from the origin), the bounding-box test against
 // the footprint column, then Moller-Trumbore at the grid nodes it covers.
-template <class Triangles>
-void mesh_gaps(const Mesh& mesh, const Triangles& tris, const PadFrame& frame, const GridGeom& G, double zmin,
+void mesh_gaps(const Mesh& mesh, const std::vector<int>& tris, const PadFrame& frame, const GridGeom& G, double zmin,
                double* gaps, VertexCache& vc) {
   const double eps = 1e-12;
   vc.start(mesh.vertices.size());
@@ -1191,33 +1190,26 @@ void mesh_gaps(const Mesh& mesh, const Triangles& tris, const PadFrame& frame, c
   }
 }
 
-struct AllTriangles {
-  int n;
-  struct It {
-    int i;
-    int operator*() const { return i; }
-    It& operator++() {
-      ++i;
-      return *this;
-    }
-    bool operator!=(const It& o) const { return i != o.i; }
-  };
-  It begin() const { return {0}; }
-  It end() const { return {n}; }
-};
 
 }  // namespace
+
+// Both calls: the gaps of the listed triangles, then the integration.
+static PadContact contact_from_triangles(const Mesh& mesh, const std::vector<int>& tris, const PadFrame& frame,
+                                  const PadSpec& pad, const ContactOptions& options, Workspace& ws) {
+  const GridGeom G(pad, options.grid);
+  double* const gaps = scratch(ws.gaps, G.nodes());
+  std::fill_n(gaps, G.nodes(), kNaN);
+  mesh_gaps(mesh, tris, frame, G, -options.backoff, gaps, ws.vertices);
+  return integrate_gaps(gaps, frame, pad, options, ws);
+}
 
 PadContact contact_from_mesh(const Mesh& mesh, const PadFrame& frame, const PadSpec& pad,
                              const ContactOptions& options) {
   validate_all(frame, pad, options);
   Workspace& ws = workspace();
-  const GridGeom G(pad, options.grid);
-  double* const gaps = scratch(ws.gaps, G.nodes());
-  std::fill_n(gaps, G.nodes(), kNaN);
-  mesh_gaps(mesh, AllTriangles{static_cast<int>(mesh.triangles.size())}, frame, G, -options.backoff, gaps,
-            ws.vertices);
-  return integrate_gaps(gaps, frame, pad, options, ws);
+  ws.column.resize(mesh.triangles.size());
+  std::iota(ws.column.begin(), ws.column.end(), 0);  // every triangle
+  return contact_from_triangles(mesh, ws.column, frame, pad, options, ws);
 }
 
 MeshContactIndex::MeshContactIndex(const Mesh& mesh) : mesh_(&mesh) {
@@ -1265,9 +1257,9 @@ int MeshContactIndex::build(int first, int count, std::vector<Eigen::Vector3d>& 
 }
 
 void MeshContactIndex::column(const PadFrame& frame, double hw, double hl, double zmin, std::vector<int>* out) const {
-  const std::size_t start = out->size();  // (the order is the tree's: the nearest hit does not depend on it)
+  // (In the tree's order: the nearest hit does not depend on it.)
   if (nodes_.empty()) return;
-  int stack[128];
+  int stack[128];  // a depth-first walk holds at most depth + 1 nodes; a median split of 2^31 triangles is 29 deep
   int top = 0;
   stack[top++] = 0;
   while (top > 0) {
@@ -1283,34 +1275,20 @@ void MeshContactIndex::column(const PadFrame& frame, double hw, double hl, doubl
       continue;
     if (nd.left < 0) {
       out->insert(out->end(), order_.begin() + nd.first, order_.begin() + nd.first + nd.count);
-    } else if (top + 2 <= 128) {
+    } else {
       stack[top++] = nd.right;
       stack[top++] = nd.left;
-    } else {  // deeper than any median split of 2^31 triangles: take the whole subtree
-      std::vector<int> sub{nd.left, nd.right};
-      while (!sub.empty()) {
-        const Node& s = nodes_[sub.back()];
-        sub.pop_back();
-        if (s.left < 0) out->insert(out->end(), order_.begin() + s.first, order_.begin() + s.first + s.count);
-        else sub.insert(sub.end(), {s.left, s.right});
-      }
     }
   }
-  (void)start;
 }
 
 PadContact contact_from_mesh(const MeshContactIndex& index, const PadFrame& frame, const PadSpec& pad,
                              const ContactOptions& options) {
   validate_all(frame, pad, options);
   Workspace& ws = workspace();
-  const GridGeom G(pad, options.grid);
-  double* const gaps = scratch(ws.gaps, G.nodes());
-  std::fill_n(gaps, G.nodes(), kNaN);
-  std::vector<int>& tris = ws.column;
-  tris.clear();
-  index.column(frame, G.w / 2, G.l / 2, -options.backoff, &tris);
-  mesh_gaps(index.mesh(), tris, frame, G, -options.backoff, gaps, ws.vertices);
-  return integrate_gaps(gaps, frame, pad, options, ws);
+  ws.column.clear();
+  index.column(frame, pad.width / 2, pad.length / 2, -options.backoff, &ws.column);
+  return contact_from_triangles(index.mesh(), ws.column, frame, pad, options, ws);
 }
 
 }  // namespace quadgrasp

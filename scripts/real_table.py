@@ -127,6 +127,16 @@ def plan(tool, names, extra, tmp, tag):
     return {o["name"].split("/", 1)[-1]: o for o in doc}
 
 
+def neck_note(message, lo, hi):
+    """The part of a plan's message that names a neck shorter than the pad or a groove shallower
+    than the press between heights lo and hi (m), or ""."""
+    for part in message.split("; "):
+        m = re.match(r"(the neck|a groove) ([0-9.e+]+) mm up \(", part)
+        if m and lo <= float(m.group(2)) / 1e3 <= hi and ("less than the pad's" in part or "less than the pads'" in part):
+            return part
+    return ""
+
+
 def build_stamp(tools):
     """Modification times of the tools and the shared library they load (a rebuild mid-run mixes builds)."""
     files = [Path(t) for t in tools] + sorted((ROOT / "build/plugin").glob("libquadgrasp*.so*"))
@@ -279,11 +289,19 @@ def main():
                           + (f"; valid ones at z {', '.join(map(str, vz))} mm" if vz else "")
                           + "); all constriction-kind: " + reasons_text(top_reasons(cons_cands), cons_cands))
             if not cst.get("planned", True):
-                # A gap the manifest records with its measured reason (tests/python/
-                # test_real_objects.py checks that it is still a gap).
-                label += " (a known gap)"
-                detail = ("known gap: " + cst.get("gap", "") + ". This run: " + detail) if not ok_ else \
-                         ("the manifest lists this as a gap, but this run has " + detail + ": update the manifest")
+                # Not pinchable by the bundled gripper, with the measured reason; the plan's
+                # message must say why (tests/python/test_real_objects.py checks both).
+                why = neck_note(o["message"], lo - BAND_SLACK_M, hi + BAND_SLACK_M)
+                label = (f"{cst['kind']} {cst['height_cm'][0]:g}-{cst['height_cm'][1]:g} cm: not pinchable by "
+                         "this gripper, and the plan says why")
+                if ok_:
+                    detail = "the manifest says not pinchable, but this run has " + detail + ": update the manifest"
+                elif why:
+                    detail = cst.get("gap", "") + ". The plan: \"" + why + "\""
+                else:
+                    detail = "the plan does not say why. " + cst.get("gap", "") + ". This run: " + detail
+                rows.append((label, not ok_ and bool(why), detail))
+                continue
             rows.append((label, bool(ok_), detail))
         if not rows:
             rows.append(("(fits_stroke false, no box, no constriction: nothing to check)", None,

@@ -9,14 +9,17 @@ from models/real/manifest.json:
 - every box-like object (box) has a valid planar-pair grasp;
 - every constriction the manifest lists as planned has a valid constriction-kind grasp
   (hyperboloid, two-surface or width-profile) whose grasp point lies in its height band (1 cm
-  of slack); the ones listed as not planned (gap: the measured reason) have none there yet, so
-  that the manifest and docs/real_objects.md stay true when the planner improves;
+  of slack); the ones listed as not planned (gap: the measured reason why the bundled gripper's
+  flat pads cannot pinch them) have none there, and the plan's message names that neck or groove
+  in the band and why (a neck shorter than the pad, a groove shallower than the press), so that
+  the manifest and docs/real_objects.md stay true when the planner improves;
 - every object stands on the table (its lowest point at z = 0) and every candidate is
   accounted for.
 
 docs/real_objects.md (scripts/real_table.py) shows the contact sheets and the ranks."""
 import json
 import os
+import re
 import subprocess
 from pathlib import Path
 
@@ -85,6 +88,19 @@ def test_object(plans, name):
             # manifest (and docs/real_objects.md) say so.
             assert not there, (f"{name}: its {cst['kind']} now has valid constriction grasps "
                                f"(ranks {[c['rank'] for c in there]}): set planned: true in the manifest")
+            assert explained(o["message"], lo - SLACK_M, hi + SLACK_M), (
+                f"{name}: its {cst['kind']} gets no grasp and the plan does not say why: {o['message']}")
+
+
+def explained(message, lo, hi):
+    """Whether the plan's message names a neck shorter than the pad or a groove shallower than the
+    press between heights lo and hi (m)."""
+    for m in re.finditer(r"(the neck|a groove) ([0-9.e+]+) mm up \(([0-9.e+]+) mm across\) ([^;]*)", message):
+        z = float(m.group(2)) / 1e3
+        why = m.group(4)
+        if lo <= z <= hi and ("less than the pad's" in why or "less than the pads'" in why):
+            return True
+    return False
 
 
 def test_objects_stand_on_the_table(plans):

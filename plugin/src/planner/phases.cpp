@@ -152,13 +152,22 @@ Generated generate(const Mesh& mesh, const PlannerSettings& S, const ObjectData&
       (!S.surface_types || (S.surface_types & (1 << static_cast<int>(GraspSurface::kProfile))))) {
     ProfileOptions po;
     po.max_width = G.stroke.max_opening_m - 2 * S.approach_margin;
-    std::vector<ProfileConstriction> found = find_profile_constrictions(mesh, up, po), kept;
+    po.press_depth = S.pad_depth;
+    std::vector<ProfileConstriction> grooves;
+    std::vector<ProfileConstriction> found = find_profile_constrictions(mesh, up, po, &grooves), kept;
     for (const ProfileConstriction& pc : found) {
       ProfileTarget t;
       if (!profile_target(mesh, pc, G.pad.width_m, G.pad.length_m, t)) continue;
+      t.neck = pc;
       gen.profile_targets.push_back(std::move(t));
       kept.push_back(pc);
     }
+    // A groove under a pad's width of a neck is that neck's flank, not a groove of its own.
+    const double pad_short = std::min(G.pad.width_m, G.pad.length_m);
+    for (const ProfileConstriction& g : grooves)
+      if (std::none_of(found.begin(), found.end(),
+                       [&](const ProfileConstriction& c) { return std::abs(c.height - g.height) < pad_short; }))
+        gen.shallow_grooves.push_back(g);
     for (Candidate& c : generate_profile_candidates(kept, S.search_angles)) work.push_back({std::move(c), 0.0});
   }
   return gen;
@@ -891,6 +900,67 @@ std::string plan_message(const PlanResult& res, const Mesh& mesh, const Eigen::V
     }
   }
   return m.str();
+}
+
+}  // namespace quadgrasp::planner_detail
+
+namespace quadgrasp::planner_detail {
+
+std::string neck_notes(const PlanContext& ctx, const std::vector<Item>& items, const Mesh& mesh,
+                       const Eigen::Vector3d& up) {
+  const Generated& gen = ctx.gen;
+  const double pad_short = std::min(ctx.G.pad.width_m, ctx.G.pad.length_m), press = ctx.S.pad_depth;
+  double base = INFINITY;
+  for (const Eigen::Vector3d& v : mesh.vertices) base = std::min(base, up.dot(v));
+  std::vector<std::string> notes;
+  // One note per neck (its closing directions share a height), in the order found.
+  std::vector<double> heights;
+  for (const ProfileTarget& t : gen.profile_targets)
+    if (std::none_of(heights.begin(), heights.end(), [&](double h) { return std::abs(h - t.neck.height) < 1e-9; }))
+      heights.push_back(t.neck.height);
+  for (double h : heights) {
+    bool any_valid = false, flanks = true;
+    double touch_lo = INFINITY, touch_hi = -INFINITY;
+    const ProfileConstriction* neck = nullptr;
+    for (std::size_t i = 0; i < items.size(); ++i) {
+      const Candidate& c = gen.work[i].cand;
+      if (c.surface != GraspSurface::kProfile) continue;
+      const ProfileConstriction& pc = gen.profile_targets[c.profile].neck;
+      if (std::abs(pc.height - h) >= 1e-9) continue;
+      if (!neck || pc.width < neck->width) neck = &pc;
+      if (!items[i].ex) any_valid = true;
+      if (items[i].probed && items[i].pc.contact_width > 0) {
+        touch_lo = std::min(touch_lo, items[i].pc.contact_width);
+        touch_hi = std::max(touch_hi, items[i].pc.contact_width);
+        flanks = flanks && items[i].pc.contact_width > pc.width + 2 * press;
+      }
+    }
+    if (any_valid || !neck) continue;
+    std::ostringstream m;
+    m << "the neck " << num((h - base) * 1e3, 3) << " mm up (" << num(neck->width * 1e3, 3)
+      << " mm across) has no valid grasp: it stays within the pads' " << num(press * 1e3, 3) << " mm press over "
+      << num(neck->within_press * 1e3, 3) << " mm of its height";
+    if (neck->within_press < pad_short) m << ", less than the pad's " << num(pad_short * 1e3, 3) << " mm";
+    if (touch_lo <= touch_hi) {
+      m << ", so the pads first touch it " << num(touch_lo * 1e3, 3);
+      if (touch_hi - touch_lo > 5e-4) m << "-" << num(touch_hi * 1e3, 3);
+      m << " mm apart";
+      if (flanks) m << " (on its flanks: wider than it by more than the press)";
+    }
+    notes.push_back(m.str());
+  }
+  for (const ProfileConstriction& g : gen.shallow_grooves) {
+    std::ostringstream m;
+    m << "a groove " << num((g.height - base) * 1e3, 3) << " mm up (" << num(g.width * 1e3, 3) << " mm across) is "
+      << num(g.depth * 1e3, 2) << " mm deep per side, less than the pads' " << num(press * 1e3, 3)
+      << " mm press: no constriction to a pad, so no grasp is planned on it";
+    notes.push_back(m.str());
+  }
+  std::ostringstream out;
+  const std::size_t shown = std::min<std::size_t>(notes.size(), 4);
+  for (std::size_t i = 0; i < shown; ++i) out << (i ? "; " : "") << notes[i];
+  if (notes.size() > shown) out << "; and " << notes.size() - shown << " more";
+  return out.str();
 }
 
 }  // namespace quadgrasp::planner_detail

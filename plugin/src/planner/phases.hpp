@@ -85,6 +85,7 @@ struct Exclusion {
 // point across the closing axis, the quadric fitted (Taubin) to the faces near the extreme
 // section point, bounded by their extent; and those faces (the target).
 struct ProfileTarget {
+  ProfileConstriction neck;  // as the width profile found it
   Constriction cons;
   std::vector<QuadricPatch> patches;
   std::vector<int> faces;  // sorted
@@ -96,6 +97,8 @@ struct Generated {
   std::vector<Work> work;
   std::vector<PlanarPair> planar_pairs;
   std::vector<ProfileTarget> profile_targets;
+  /// Grooves of the width profile too shallow for the pads (no candidates; named in the message).
+  std::vector<ProfileConstriction> shallow_grooves;
 };
 
 /// Phase "generate": the candidates of obj's surfaces at `levels` (sorted, each surface once, at
@@ -231,6 +234,12 @@ void rank_candidates(std::vector<PlanCandidate>& candidates, int max_candidates)
 /// The plan's message: the counts, and with no valid candidate the exclusions by status and
 /// whether any section of the mesh across `up` fits the stroke.
 std::string plan_message(const PlanResult& res, const Mesh& mesh, const Eigen::Vector3d& up, double stroke);
+/// Why the width profile's constrictions got no grasp, for the message ("" when each has a valid
+/// one and no groove was too shallow): per neck without a valid candidate its height, width and
+/// how long it stays within the pads' press against the pad's shortest side, the pads' first
+/// touch and the commonest exclusion; per shallow groove its depth against the press. At most 4.
+std::string neck_notes(const PlanContext& ctx, const std::vector<Item>& items, const Mesh& mesh,
+                       const Eigen::Vector3d& up);
 
 /// f(i) for every i in [0, n) on up to `threads` threads, the calling one among them; the
 /// indices are handed out one at a time in increasing order. f must not throw. A thread that

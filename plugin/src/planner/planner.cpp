@@ -310,6 +310,7 @@ PlanResult Planner::plan(const PlanRequest& request) {
   if (first_error < n) std::rethrow_exception(items[first_error].error);
 
   // ---- collect, rank ----
+  const std::string notes = neck_notes(ctx, items, mesh, plane_n);
   collect(items, res);
   t_stage = Clock::now();
   rank_candidates(res.candidates, S.max_candidates);
@@ -317,6 +318,7 @@ PlanResult Planner::plan(const PlanRequest& request) {
 
   res.status = res.valid > 0 ? PlanStatus::kOk : PlanStatus::kNoValidCandidate;
   res.message = plan_message(res, mesh, plane_n, S.gripper.stroke.max_opening_m);
+  if (!notes.empty()) res.message += "; " + notes;
   res.total_ms = ms_since(t_start);
   return res;
 }

@@ -95,6 +95,32 @@ Slices slice(const Mesh& mesh, const Eigen::Vector3d& axis_in, const ProfileOpti
   return s;
 }
 
+// The section of the mesh at height z along axis a: its extent along dir (and the extreme points),
+// or +infinity when the plane meets nothing.
+double section_extent(const Mesh& mesh, const Eigen::Vector3d& a, double z, const Eigen::Vector3d& dir,
+                      Eigen::Vector3d& p_lo, Eigen::Vector3d& p_hi) {
+  double lo = INFINITY, hi = -INFINITY;
+  for (const auto& t : mesh.triangles) {
+    for (int e = 0; e < 3; ++e) {
+      const Eigen::Vector3d& p = mesh.vertices[t[e]];
+      const Eigen::Vector3d& q = mesh.vertices[t[(e + 1) % 3]];
+      const double hp = a.dot(p) - z, hq = a.dot(q) - z;
+      if ((hp > 0) == (hq > 0) || hp == hq) continue;
+      const Eigen::Vector3d x = p + hp / (hp - hq) * (q - p);
+      const double v = dir.dot(x);
+      if (v < lo) {
+        lo = v;
+        p_lo = x;
+      }
+      if (v > hi) {
+        hi = v;
+        p_hi = x;
+      }
+    }
+  }
+  return hi >= lo ? hi - lo : INFINITY;
+}
+
 }  // namespace
 
 Eigen::Vector3d WidthProfile::direction(int d) const {
@@ -108,9 +134,13 @@ WidthProfile width_profile(const Mesh& mesh, const Eigen::Vector3d& axis, const 
 }
 
 std::vector<ProfileConstriction> find_profile_constrictions(const Mesh& mesh, const Eigen::Vector3d& axis,
-                                                            const ProfileOptions& o) {
+                                                            const ProfileOptions& o,
+                                                            std::vector<ProfileConstriction>* shallow) {
+  if (!(o.press_depth >= 0) || !(o.groove_growth >= 0) || !(o.groove_min_depth >= 0))
+    throw std::invalid_argument("profile options: press_depth, groove_growth and groove_min_depth must be >= 0");
   const Slices s = slice(mesh, axis, o);
   std::vector<ProfileConstriction> out;
+  if (shallow) shallow->clear();
   if (s.n == 0) return out;
   const double step = s.prof.step;
   const int flat = static_cast<int>(std::round(o.flat / step));
@@ -121,11 +151,11 @@ std::vector<ProfileConstriction> find_profile_constrictions(const Mesh& mesh, co
     int k, d;
     double w, below, above;
   };
-  std::vector<Hit> hits;
+  std::vector<Hit> hits, grooves;
   const int nd = o.directions;
   for (int k = margin; k < s.n - margin; ++k) {
-    int best = -1;
-    Hit h{};
+    int best = -1, best_groove = -1;
+    Hit h{}, g{};
     for (int d = 0; d < nd; ++d) {
       const std::vector<double>& w = s.prof.widths[d];
       if (!(w[k] <= o.max_width)) continue;
@@ -136,44 +166,100 @@ std::vector<ProfileConstriction> find_profile_constrictions(const Mesh& mesh, co
       // width grows to `need`: a stem or a long neck is one plateau, whatever its length. The
       // walk fails where the section is much narrower (that slice is the neck, tested itself),
       // where the mesh has no section, or beyond max_plateau + window.
-      const double need = std::max(w[k] + o.min_growth, w[k] * o.min_ratio);
-      const auto grow = [&](int dir) -> double {
+      const auto grow = [&](int dir, double need) -> double {
         for (int j = k + dir, n = 1; j >= 0 && j < s.n && n <= reach; j += dir, ++n) {
           if (!(w[j] == w[j]) || w[j] < w[k] - o.min_growth) return -INFINITY;
           if (w[j] >= need) return w[j];
         }
         return -INFINITY;
       };
-      const double below = grow(-1), above = grow(+1);
-      if (!(below >= need && above >= need)) continue;
-      if (best < 0 || w[k] < h.w) {
-        best = d;
-        h = Hit{k, d, w[k], below, above};
+      const double need = std::max(w[k] + o.min_growth, w[k] * o.min_ratio);
+      const double below = grow(-1, need), above = grow(+1, need);
+      if (below >= need && above >= need) {
+        if (best < 0 || w[k] < h.w) {
+          best = d;
+          h = Hit{k, d, w[k], below, above};
+        }
+        continue;
+      }
+      if (!shallow) continue;
+      // A groove: it grows by groove_growth only (measured again finely below).
+      const double gneed = w[k] + o.groove_growth;
+      const double gb = grow(-1, gneed), ga = grow(+1, gneed);
+      if (gb >= gneed && ga >= gneed && (best_groove < 0 || w[k] < g.w)) {
+        best_groove = d;
+        g = Hit{k, d, w[k], gb, ga};
       }
     }
-    if (best >= 0) hits.push_back(h);
+    if (best >= 0)
+      hits.push_back(h);
+    else if (best_groove >= 0)
+      grooves.push_back(g);
   }
+  // How long the neck stays within the pads' press of its width, through slice k.
+  const auto within_press = [&](int k, int d, double w0) {
+    const std::vector<double>& w = s.prof.widths[d];
+    int a = k, b = k;
+    while (a > 0 && w[a - 1] <= w0 + 2 * o.press_depth) --a;
+    while (b + 1 < s.n && w[b + 1] <= w0 + 2 * o.press_depth) ++b;
+    return (b - a + 1) * step;
+  };
+  const auto make = [&](int k, int d, double below, double above) {
+    ProfileConstriction c;
+    c.axis = s.prof.axis;
+    c.height = s.prof.h0 + k * step;
+    c.closing = s.prof.direction(d);
+    c.point0 = s.plo[d][k];
+    c.point1 = s.phi[d][k];
+    c.width = s.prof.widths[d][k];
+    c.below = below;
+    c.above = above;
+    c.within_press = within_press(k, d, c.width);
+    c.depth = 0.5 * (std::min(below, above) - c.width);
+    return c;
+  };
   // Runs of neighbouring slices are one neck: its middle slice, in the direction found there.
-  for (std::size_t i = 0; i < hits.size();) {
-    std::size_t j = i;
-    while (j + 1 < hits.size() && hits[j + 1].k - hits[j].k <= std::max(1, flat)) ++j;
-    const Hit& m = hits[(i + j) / 2];
+  const auto runs = [&](const std::vector<Hit>& list, const auto& emit) {
+    for (std::size_t i = 0; i < list.size();) {
+      std::size_t j = i;
+      while (j + 1 < list.size() && list[j + 1].k - list[j].k <= std::max(1, flat)) ++j;
+      emit(list[(i + j) / 2]);
+      i = j + 1;
+    }
+  };
+  runs(hits, [&](const Hit& m) {
     // Closed along the narrowest direction, and across it (another way for the arm to come).
     for (int d : {m.d, (m.d + nd / 2) % nd}) {
       if (d != m.d && (nd < 2 || !(s.prof.widths[d][m.k] <= o.max_width))) continue;
-      ProfileConstriction c;
-      c.axis = s.prof.axis;
-      c.height = s.prof.h0 + m.k * step;
-      c.closing = s.prof.direction(d);
-      c.point0 = s.plo[d][m.k];
-      c.point1 = s.phi[d][m.k];
-      c.width = s.prof.widths[d][m.k];
-      c.below = m.below;
-      c.above = m.above;
-      out.push_back(c);
+      out.push_back(make(m.k, d, m.below, m.above));
     }
-    i = j + 1;
-  }
+  });
+  if (shallow)
+    runs(grooves, [&](const Hit& m) {
+      // A groove may be narrower than the slices it falls between: its bottom, within a step,
+      // at a tenth of the step; kept when it is groove_min_depth to press_depth deep per side there.
+      // Its sides: the widest sections within 2 flat of it (the groove's rims).
+      double below = -INFINITY, above = -INFINITY;
+      const std::vector<double>& w = s.prof.widths[m.d];
+      for (int j = std::max(0, m.k - 2 * flat); j < m.k; ++j)
+        if (w[j] == w[j]) below = std::max(below, w[j]);
+      for (int j = m.k + 1; j <= std::min(s.n - 1, m.k + 2 * flat); ++j)
+        if (w[j] == w[j]) above = std::max(above, w[j]);
+      ProfileConstriction c = make(m.k, m.d, std::max(below, m.below), std::max(above, m.above));
+      for (int j = -10; j <= 10; ++j) {
+        const double z = c.height + 0.1 * j * step;
+        Eigen::Vector3d p0 = c.point0, p1 = c.point1;
+        const double wz = section_extent(mesh, s.prof.axis, z, c.closing, p0, p1);
+        if (wz < c.width) {
+          c.width = wz;
+          c.point0 = p0;
+          c.point1 = p1;
+          c.height = z;
+        }
+      }
+      c.depth = 0.5 * (std::min(c.below, c.above) - c.width);
+      if (c.depth >= o.groove_min_depth && c.depth < o.press_depth) shallow->push_back(c);
+    });
   return out;
 }
 

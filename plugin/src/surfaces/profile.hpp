@@ -34,6 +34,13 @@ struct ProfileOptions {
   double max_width = 0.15;   // m: wider necks are no use to the gripper
   double end_margin = 5e-3;  // m: no constriction this close to the mesh's ends along the axis
   int max_slices = 2000;     // a longer object gets coarser slices
+  /// The pads' press past first touch per side, m: a neck's `within_press` is measured against
+  /// it, and a shallow groove (reported apart) is one less deep than it per side.
+  double press_depth = 2e-3;
+  /// A shallow groove grows by at least this on both sides (at the slices; its depth is then
+  /// measured at 1/10 of the step about them), m.
+  double groove_growth = 5e-4;
+  double groove_min_depth = 1e-3;  // m per side, measured finely: shallower ones are not reported
 };
 
 struct ProfileConstriction {
@@ -44,6 +51,12 @@ struct ProfileConstriction {
   Eigen::Vector3d point1 = Eigen::Vector3d::Zero();    // along +closing
   double width = 0.0;                                  // (point1 - point0) . closing, m
   double below = 0.0, above = 0.0;                     // the widths where it has grown to need, m
+  /// Along the axis, how long the neck stays within 2 press_depth of its width (the part a
+  /// flat pad pressed past first touch can reach into), m.
+  double within_press = 0.0;
+  /// Per side, how much the section widens to `below`/`above`: (min(below, above) - width) / 2, m
+  /// (for a shallow groove, below and above are its rims: the widest sections within 2 flat).
+  double depth = 0.0;
 };
 
 /// The width profile along `axis` (unit): widths[d][k] at slice k (height h0 + k step) for
@@ -58,8 +71,12 @@ struct WidthProfile {
 };
 WidthProfile width_profile(const Mesh& mesh, const Eigen::Vector3d& axis, const ProfileOptions& options = {});
 
-/// Constrictions along `axis`, bottom to top. Throws std::invalid_argument for bad options.
+/// Constrictions along `axis`, bottom to top. With `shallow`, also the grooves that grow by
+/// min_growth but not by min_ratio and are groove_min_depth to press_depth deep per side (a lid's seam on
+/// a jar): too shallow for a pad, reported so that a plan can say why they get no grasp (one
+/// per groove, in its narrowest direction). Throws std::invalid_argument for bad options.
 std::vector<ProfileConstriction> find_profile_constrictions(const Mesh& mesh, const Eigen::Vector3d& axis,
-                                                            const ProfileOptions& options = {});
+                                                            const ProfileOptions& options = {},
+                                                            std::vector<ProfileConstriction>* shallow = nullptr);
 
 }  // namespace quadgrasp

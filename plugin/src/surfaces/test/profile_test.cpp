@@ -128,6 +128,51 @@ TEST(Profile, LongStemIsOnePlateau) {
   EXPECT_TRUE(find_profile_constrictions(m, Eigen::Vector3d::UnitZ(), o).empty());
 }
 
+TEST(Profile, ShallowGrooveIsReportedApartAndMeasuredFinely) {
+  // A jar r 37.8 mm with a V groove 1.4 mm deep per side and 1.5 mm tall whose bottom (49.0 mm)
+  // falls between the 1 mm slices (at 48.5 and 49.5 mm): no constriction (it grows by less than
+  // x 1.05), reported as a groove with its true bottom and depth, less than the 2 mm press.
+  const double R = 0.0378, depth = 0.0014, zb = 0.049;
+  const testing::Soup s = testing::revolution(
+      {{0.0, 0.0}, {R, 0.0}, {R, zb - 7.5e-4}, {R - depth, zb}, {R, zb + 7.5e-4}, {R, 0.07}, {0.0, 0.07}}, kSegments);
+  const Mesh m = build_mesh(s.vertices, s.triangles, "jar");
+  std::vector<ProfileConstriction> grooves;
+  EXPECT_TRUE(find_profile_constrictions(m, Eigen::Vector3d::UnitZ(), {}, &grooves).empty());
+  ASSERT_EQ(grooves.size(), 1u);
+  const ProfileConstriction& g = grooves[0];
+  const double chord = std::cos(M_PI / kSegments);
+  EXPECT_NEAR(g.height, zb, 1.1e-4);  // a tenth of the step
+  EXPECT_GE(g.width, 2 * (R - depth) * chord - 1e-5);
+  EXPECT_LE(g.width, 2 * (R - depth) + 2 * 0.1e-3 * depth / 7.5e-4 + 1e-5);  // 0.1 mm off the bottom at most
+  EXPECT_NEAR(g.depth, depth, R * (1 - chord) + 2e-4);
+  // The same groove 3 mm deep is a constriction (75.6 / 69.6 > 1.05), and no groove.
+  const testing::Soup s3 = testing::revolution(
+      {{0.0, 0.0}, {R, 0.0}, {R, zb - 3e-3}, {R - 3e-3, zb}, {R, zb + 3e-3}, {R, 0.07}, {0.0, 0.07}}, kSegments);
+  const Mesh m3 = build_mesh(s3.vertices, s3.triangles, "jar3");
+  EXPECT_FALSE(find_profile_constrictions(m3, Eigen::Vector3d::UnitZ(), {}, &grooves).empty());
+  EXPECT_TRUE(grooves.empty());
+  // Under groove_min_depth, or at a press shallower than the groove, it is not reported.
+  ProfileOptions o;
+  o.groove_min_depth = 1.6e-3;
+  find_profile_constrictions(m, Eigen::Vector3d::UnitZ(), o, &grooves);
+  EXPECT_TRUE(grooves.empty());
+  o = {};
+  o.press_depth = 1e-3;
+  find_profile_constrictions(m, Eigen::Vector3d::UnitZ(), o, &grooves);
+  EXPECT_TRUE(grooves.empty());
+}
+
+TEST(Profile, WithinPressIsTheNeckLengthAPadCanReach) {
+  // The wine glass's stem (7 mm) stays within 2 x 2 mm of its width from where the foot's flank
+  // narrows to r 5.5 mm (z = 7.68 mm) to where the bowl's flank widens past it (77.47 mm).
+  const testing::Soup s = testing::revolution(
+      {{0.0, 0.0}, {0.035, 0.0}, {0.035, 0.003}, {0.0035, 0.008}, {0.0035, 0.075}, {0.040, 0.12}, {0.0, 0.12}}, 64);
+  const Mesh m = build_mesh(s.vertices, s.triangles, "glass");
+  const auto found = find_profile_constrictions(m, Eigen::Vector3d::UnitZ());
+  ASSERT_FALSE(found.empty());
+  EXPECT_NEAR(found[0].within_press, 0.07747 - 0.00768, 1.5e-3);
+}
+
 TEST(Profile, WiderThanMaxWidthIsNoConstriction) {
   ProfileOptions o;
   o.max_width = 0.025;  // the waist is 30 mm wide

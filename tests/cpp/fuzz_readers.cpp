@@ -1,29 +1,12 @@
-// qg_fuzz_readers [SECONDS_PER_TARGET] [SEED] [TARGET]: a mutation fuzzer (issue 17, item 2) for the
-// project's readers of hostile input, each fed from a seed corpus of the bundled files:
-//   gripper    parse_gripper (models/gripper.json)               only GripperError may come out
-//   arm        load_arm (models/pa10.json)                       only ArmError
-//   physics    load_physics_config (sim/config/physics.json)     only PhysicsConfigError
-//   service    ServiceConfig::from_json (a full config)          only ServiceConfigError
-//   messages   every bus type's decode on mutated encodings, then settings_from_message and
-//              mesh_from_message on what decodes                 only PlanError / Refusal / MeshError
-// Mutations: byte flips, inserted and deleted runs, truncation, splices of JSON tokens and
-// extreme numbers. Any other exception, a crash or a hang fails (exit 1 with the input saved
-// to qg_fuzz_crash.bin). Prints per target the executions and the outcomes. scripts/fuzz runs it
-// longer; CTest fuzz_readers runs each target for 3 s.
-#include "gripper/gripper.hpp"
-#include "physics_config.hpp"
-#include "qg_fill.hpp"
-#include "reach/pa10.hpp"
-#include "service/service.hpp"
-
-#include <quadgrasp/arm_state.hpp>
-#include <quadgrasp/execute_request.hpp>
-#include <quadgrasp/grasp_plan.hpp>
-#include <quadgrasp/object_load.hpp>
-#include <quadgrasp/plan_request.hpp>
-#include <quadgrasp/snapshot_request.hpp>
-#include <quadgrasp/trial_result.hpp>
-#include <qgbus.hpp>
+// qg_fuzz_readers [SECONDS_PER_TARGET] [SEED] [TARGET] | --seeds DIR: the mutation engine (issue 17, item 2)
+// over the project's fuzz targets (fuzz_targets.hpp: the config readers, the bus decoders and the
+// checks behind them, the mesh header check), each fed from its seed corpus after its regression
+// inputs (tests/fuzz_corpus/<target>/). Mutations: byte flips, inserted and deleted runs,
+// truncation, splices of JSON tokens and extreme numbers. An exception other than a typed
+// refusal, a crash or a hang fails (exit 1 with the input saved to qg_fuzz_crash.bin). Prints per
+// target the executions and the outcomes. scripts/fuzz runs it longer, and libFuzzer over the
+// same targets; CTest fuzz_readers runs each target for 3 s.
+#include "fuzz_targets.hpp"
 
 #include <chrono>
 #include <cstdio>
@@ -31,18 +14,10 @@
 #include <fstream>
 #include <functional>
 #include <random>
-#include <sstream>
 #include <string>
 #include <vector>
 
 namespace {
-
-std::string read(const std::string& path) {
-  std::ifstream in(path, std::ios::binary);
-  std::stringstream ss;
-  ss << in.rdbuf();
-  return ss.str();
-}
 
 struct Mutator {
   std::mt19937_64 rng;
@@ -92,106 +67,77 @@ struct Outcome {
   std::exit(1);
 }
 
-// Runs `body` on mutants of the seeds for `seconds`; `expected` tells the exceptions a refusal
-// may be (it rethrows what it does not accept).
+// Runs `body` on the regression inputs, then on mutants of the seeds for `seconds`; a typed
+// refusal counts as refused, any other exception fails.
 Outcome fuzz(const std::string& target, const std::vector<std::string>& seeds, double seconds, std::uint64_t seed,
-             const std::function<void(const std::string&)>& body) {
+             const std::vector<std::string>& regressions, const std::function<void(const std::string&)>& body) {
   Mutator m(seed);
   Outcome o;
+  const auto one = [&](const std::string& input) {
+    ++o.runs;
+    try {
+      body(input);
+      ++o.accepted;
+    } catch (const std::invalid_argument&) {  // the readers' typed errors derive from it...
+      ++o.refused;
+    } catch (const std::runtime_error&) {  // ...or from this (GripperError, MeshError, PlanError)
+      ++o.refused;
+    } catch (const std::exception& e) {
+      crash(target, input, e.what());
+    } catch (...) {
+      crash(target, input, "a non-standard exception");
+    }
+  };
+  for (const std::string& r : regressions) one(r);
   const auto end = std::chrono::steady_clock::now() + std::chrono::duration<double>(seconds);
   while (std::chrono::steady_clock::now() < end) {
-    for (int k = 0; k < 64; ++k) {
-      const std::string input = m(seeds[m.below(seeds.size())]);
-      ++o.runs;
-      try {
-        body(input);
-        ++o.accepted;
-      } catch (const std::invalid_argument&) {  // the readers' typed errors derive from it...
-        ++o.refused;
-      } catch (const std::runtime_error&) {  // ...or from this (GripperError, MeshError, PlanError)
-        ++o.refused;
-      } catch (const std::exception& e) {
-        crash(target, input, e.what());
-      } catch (...) {
-        crash(target, input, "a non-standard exception");
-      }
-    }
+    for (int k = 0; k < 64; ++k) one(m(seeds[m.below(seeds.size())]));
   }
-  std::printf("  %-10s %8ld runs: %ld accepted, %ld refused with a typed error\n", target.c_str(), o.runs, o.accepted,
-              o.refused);
+  std::printf("  %-10s %8ld runs (%zu regression inputs first): %ld accepted, %ld refused with a typed error\n",
+              target.c_str(), o.runs, regressions.size(), o.accepted, o.refused);
   return o;
-}
-
-template <class T>
-std::string encoded(int seed) {
-  T m{};
-  qgtest::Filler f(seed);
-  qgtest::fill(m, f);
-  std::string s(static_cast<std::size_t>(m.getEncodedSize()), '\0');
-  m.encode(s.data(), 0, static_cast<int>(s.size()));
-  return s;
-}
-
-// As the daemons decode (qgbus::decode: the generated decode() throws std::length_error on a
-// hostile string length; the wrapper turns that into a failed decode).
-template <class T>
-bool decodes(const std::string& s, T* out) {
-  return qgbus::decode(*out, s.data(), static_cast<int>(s.size())) >= 0;
 }
 
 }  // namespace
 
 int main(int argc, char** argv) {
+  if (argc == 3 && std::string(argv[1]) == "--seeds") {
+    // The seed corpus for libFuzzer (scripts/fuzz): DIR/<target>/seed-N and regression-N.
+    namespace fs = std::filesystem;
+    for (const qgfuzz::Target& t : qgfuzz::targets(QG_SOURCE_DIR, "qg_fuzz_input")) {
+      const fs::path dir = fs::path(argv[2]) / t.name;
+      fs::create_directories(dir);
+      for (std::size_t i = 0; i < t.seeds.size(); ++i)
+        std::ofstream(dir / ("seed-" + std::to_string(i)), std::ios::binary) << t.seeds[i];
+      const std::vector<std::string> reg = qgfuzz::regressions(QG_SOURCE_DIR, t.name);
+      for (std::size_t i = 0; i < reg.size(); ++i)
+        std::ofstream(dir / ("regression-" + std::to_string(i)), std::ios::binary) << reg[i];
+    }
+    return 0;
+  }
   const double seconds = argc > 1 ? std::atof(argv[1]) : 3.0;
   const std::uint64_t seed = argc > 2 ? std::strtoull(argv[2], nullptr, 10) : 1;
   const std::string only = argc > 3 ? argv[3] : "";  // one target (to run them side by side)
   auto want = [&](const char* t) { return only.empty() || only == t; };
   if (!(seconds > 0)) {
-    std::fprintf(stderr, "usage: qg_fuzz_readers [SECONDS_PER_TARGET > 0] [SEED]\n");
+    std::fprintf(stderr, "usage: qg_fuzz_readers [SECONDS_PER_TARGET > 0] [SEED] [TARGET]\n");
     return 2;
   }
   const std::string src = QG_SOURCE_DIR;
   std::printf("qg_fuzz_readers: %.0f s per target, seed %llu\n", seconds, static_cast<unsigned long long>(seed));
-  const std::string tmp = "qg_fuzz_input" + only + ".json";
-
-  if (want("gripper")) fuzz("gripper", {read(src + "/models/gripper.json")}, seconds, seed,
-       [](const std::string& s) { (void)quadgrasp::parse_gripper(s, "fuzz"); });
-  if (want("arm")) fuzz("arm", {read(src + "/models/pa10.json")}, seconds, seed + 1, [&](const std::string& s) {
-    std::ofstream(tmp, std::ios::binary | std::ios::trunc) << s;
-    (void)quadgrasp::load_arm(tmp);
-  });
-  if (want("physics")) fuzz("physics", {read(src + "/sim/config/physics.json")}, seconds, seed + 2, [&](const std::string& s) {
-    std::ofstream(tmp, std::ios::binary | std::ios::trunc) << s;
-    (void)quadgrasp::sim::load_physics_config(tmp);
-  });
-  const std::string service_seed =
-      "{\"instance_id\": \"p\", \"model_roots\": [\"" + src + "/models\"], \"gripper_file\": \"\", "
-      "\"max_triangles\": 20000, \"max_objects\": 4}";
-  if (want("service")) fuzz("service", {service_seed}, seconds, seed + 3,
-       [](const std::string& s) { (void)quadgrasp::ServiceConfig::from_json(s); });
-
-  const std::vector<std::string> msgs = {encoded<quadgrasp::plan_request>(3), encoded<quadgrasp::object_load>(4),
-                                         encoded<quadgrasp::execute_request>(5), encoded<quadgrasp::snapshot_request>(6),
-                                         encoded<quadgrasp::grasp_plan>(7), encoded<quadgrasp::trial_result>(8),
-                                         encoded<quadgrasp::arm_state>(9)};
-  if (want("messages")) fuzz("messages", msgs, seconds, seed + 4, [&](const std::string& s) {
-    quadgrasp::plan_request pr{};
-    if (decodes(s, &pr)) (void)quadgrasp::settings_from_message(pr.settings, quadgrasp::PlannerSettings{});
-    quadgrasp::execute_request er{};
-    if (decodes(s, &er)) (void)quadgrasp::settings_from_message(er.settings, quadgrasp::PlannerSettings{});
-    quadgrasp::object_load ol{};
-    if (decodes(s, &ol) && ol.mesh.num_triangles < 5000)
-      (void)quadgrasp::mesh_from_message(quadgrasp::MeshSource{"", &ol.mesh, ol.scale, ol.units, ol.up_axis}, {}, 5000);
-    quadgrasp::snapshot_request sr{};
-    (void)decodes(s, &sr);
-    quadgrasp::grasp_plan gp{};
-    (void)decodes(s, &gp);
-    quadgrasp::trial_result tr{};
-    (void)decodes(s, &tr);
-    quadgrasp::arm_state as{};
-    (void)decodes(s, &as);
-  });
-  std::remove(tmp.c_str());
+  const std::string tmp = "qg_fuzz_input" + only;
+  const std::vector<qgfuzz::Target> all = qgfuzz::targets(src, tmp);
+  if (!only.empty() && std::none_of(all.begin(), all.end(), [&](const qgfuzz::Target& t) { return t.name == only; })) {
+    std::fprintf(stderr, "qg_fuzz_readers: no target \"%s\" (gripper, arm, physics, service, messages, header)\n",
+                 only.c_str());
+    return 2;
+  }
+  std::uint64_t k = 0;
+  for (const qgfuzz::Target& t : all) {
+    ++k;
+    if (want(t.name.c_str())) fuzz(t.name, t.seeds, seconds, seed + k, qgfuzz::regressions(src, t.name), t.body);
+  }
+  for (const char* ext : {".json", ".ply", ".stl", ".off"}) std::remove((tmp + ext).c_str());
   std::printf("qg_fuzz_readers: no crash, no unexpected exception\n");
   return 0;
 }

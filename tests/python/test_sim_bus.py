@@ -648,3 +648,55 @@ def test_bad_options_and_the_network_guard():
                        capture_output=True, text=True, timeout=30)
     assert r.returncode == 2, r.stderr
     assert "refusing UDP multicast" in r.stderr and "qgv0" in r.stderr and "privbus" in r.stderr, r.stderr
+
+
+def test_hostile_mesh_files_through_the_simulators_uri_path(planned, tmp_path):
+    """execute_requests whose uri names, inside a model root, the truncated teapot that crashes
+    assimp and byte-mutated or truncated copies of the bundled PLYs (issue 17 item 1): each is
+    answered with exactly one trial_result (a clean ERROR_MESH / ERROR_TOO_LARGE naming the file,
+    or a trial when the mutant still reads as a mesh), and the simulator stays up and serves a
+    good trial afterwards. The mesh import runs in the helper process for the simulator too."""
+    import random
+    require_privbus()
+    (tmp_path / "crash.ply").write_bytes(open(os.path.join(MODELS, "objects", "teapot.ply"), "rb").read()[:271442])
+    rng = random.Random(17)
+    names = ["crash.ply"]
+    for k in range(8):
+        src = bytearray(open(os.path.join(MODELS, "objects", ("tokkuri", "duck", "teapot")[k % 3] + ".ply"), "rb").read())
+        if k % 2 == 0:
+            src = src[:rng.randrange(200, len(src))]
+        else:
+            for _ in range(rng.randrange(1, 40)):
+                src[rng.randrange(0, 400)] = rng.randrange(256)
+        (tmp_path / f"m{k}.ply").write_bytes(bytes(src))
+        names.append(f"m{k}.ply")
+    d = Sim("qgtest-sim-hostile", "--model-root", str(tmp_path), "--model-root", MODELS)
+    raw = Raw()
+    try:
+        c = sim_client(d.instance_id)
+        before = raw.heartbeat(d.instance_id)
+        outcomes = {}
+        for i, name in enumerate(names):
+            cand, sm = planned
+            trial = c.execute(f"hostile-{i}", cand, uri=name, mass_kg=0.2, settings_msg=sm, check=False)
+            r = trial.result
+            assert len(raw.results_for(trial.request_id, c.sender)) <= 1
+            key = qgbus.status_name(r.status)
+            outcomes[key] = outcomes.get(key, 0) + 1
+            if r.status in (S.ERROR_MESH, S.ERROR_TOO_LARGE):
+                assert name in r.message and r.failure_reason == TR.REASON_ERROR, (name, r.message)
+            else:
+                assert r.status == S.OK, (name, key, r.message)  # the mutant read as a mesh: a trial
+            if name == "crash.ply":
+                assert r.status == S.ERROR_MESH and "the importer (assimp) crashed on it" in r.message, r.message
+            assert d.alive(), d.text()
+        print(f"simulator, {len(names)} hostile mesh files by uri: {outcomes}")
+        assert outcomes.get("ERROR_MESH", 0) >= len(names) // 3  # most mutants are broken
+        after = raw.heartbeat(d.instance_id)
+        assert after.pid == before.pid
+        good = c.execute("tokkuri", planned[0], settings_msg=planned[1], **TOKKURI).result
+        assert good.status == S.OK and good.held, good.message
+        c.close()
+    finally:
+        raw.close()
+        assert d.stop() == 0, d.text()

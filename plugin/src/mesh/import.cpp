@@ -139,9 +139,54 @@ static void check_stl_header(const std::string& path, std::size_t max_triangles)
                    " triangles, more than its " + std::to_string(size) + " bytes hold (the file is truncated)");
 }
 
-RawMesh import_isolated(const std::string& path, std::size_t max_triangles, std::string* note) {
+// An OFF file ([C][N][4]OFF, then "nv nf ne", comments after '#'): the counts must be whole and
+// non-negative, the faces within the limit, and an ASCII file must be big enough for them (a
+// vertex takes at least 6 bytes, "0 0 0\n", a face 8, "3 0 0 0\n"). Binary OFF is assimp's to refuse.
+static void check_off_header(const std::string& path, std::size_t max_triangles) {
+  std::ifstream in(path, std::ios::binary);
+  std::string magic;
+  if (!(in >> magic)) return;
+  const std::size_t at = magic.find("OFF");
+  if (at == std::string::npos || magic.find_first_not_of("CN4ST") < at || at + 3 != magic.size()) return;
+  const auto size = std::filesystem::file_size(path);
+  std::string tok;
+  std::vector<std::string> counts;
+  while (counts.size() < 2 && in >> tok) {
+    if (tok[0] == '#') {
+      std::string rest;
+      std::getline(in, rest);
+      continue;
+    }
+    if (tok == "BINARY") return;
+    counts.push_back(tok);
+  }
+  if (counts.size() < 2) fail(path, "cannot be read as a mesh: its OFF header has no vertex and face counts");
+  double c[2];
+  for (int i = 0; i < 2; ++i) {
+    char* end = nullptr;
+    errno = 0;
+    c[i] = std::strtod(counts[i].c_str(), &end);
+    if (end == counts[i].c_str() || *end != '\0' || !(c[i] >= 0) || errno == ERANGE ||
+        c[i] != static_cast<double>(static_cast<long long>(c[i])))
+      fail(path, std::string("cannot be read as a mesh: its OFF header gives the ") + (i ? "face" : "vertex") +
+                     " count \"" + counts[i] + "\", not a whole number");
+  }
+  if (c[1] > static_cast<double>(max_triangles))
+    throw MeshTooLargeError(quoted(path) + ": has " + counts[1] + " faces in its OFF header, more than the limit of " +
+                            std::to_string(max_triangles) + " triangles");
+  if (6.0 * c[0] + 8.0 * c[1] > static_cast<double>(size))
+    fail(path, "cannot be read as a mesh: its OFF header announces " + counts[0] + " vertices and " + counts[1] +
+                   " faces, more than its " + std::to_string(size) + " bytes can hold (the file is truncated or corrupt)");
+}
+
+void check_mesh_header(const std::string& path, std::size_t max_triangles) {
   check_ply_header(path, max_triangles);
   check_stl_header(path, max_triangles);
+  check_off_header(path, max_triangles);
+}
+
+RawMesh import_isolated(const std::string& path, std::size_t max_triangles, std::string* note) {
+  check_mesh_header(path, max_triangles);
   const std::string helper = helper_path();
   if (helper.empty()) {
     if (note) *note = "imported in this process: the import helper quadgrasp_mesh_import was not found";

@@ -172,13 +172,18 @@ struct RawMesh {
 };
 /// The import in this process (what the import helper runs). Throws MeshError naming the path.
 RawMesh import_with_assimp(const std::string& path, std::size_t max_triangles);
+/// The counts a mesh file's header announces, checked before any import: a PLY's element
+/// counts, a binary STL's triangle count, an OFF file's vertex and face counts must be whole, the
+/// faces within max_triangles (else MeshTooLargeError) and the elements within what the file's
+/// size can hold (else MeshError). Other files, and files whose header it does not recognise,
+/// pass (the import decides). Reads at most the header.
+void check_mesh_header(const std::string& path, std::size_t max_triangles);
 /// The import in a short-lived child process, the helper `quadgrasp_mesh_import` (found beside
 /// the library, in ../libexec/quadgrasp/ from it, or at $QG_MESH_IMPORT_HELPER), under a memory
 /// and a time limit: assimp crashes and aborts on hostile files, and that must take down only
 /// the helper. A crash, an abort, running out of the memory limit or of the time limit (60 s;
-/// $QG_MESH_IMPORT_TIMEOUT_S) is a MeshError naming the file and what happened. A PLY whose
-/// header announces more faces than max_triangles, or more elements than its size can hold, is
-/// refused before any import. Without a helper (a build without it) the import runs in this
+/// $QG_MESH_IMPORT_TIMEOUT_S) is a MeshError naming the file and what happened. A header
+/// check_mesh_header refuses is refused before any import. Without a helper (a build without it) the import runs in this
 /// process, and the mesh's report says so.
 RawMesh import_isolated(const std::string& path, std::size_t max_triangles, std::string* note = nullptr);
 

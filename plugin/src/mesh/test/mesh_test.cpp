@@ -721,6 +721,49 @@ TEST(LoadMeshErrors, PointOnlyPly) {
   EXPECT_EQ(msg, "\"" + path + "\": contains no triangles");
 }
 
+// The header checks before the import (check_mesh_header): counts that are not whole, beyond the
+// limit or beyond what the file's size can hold are refused with what the header says; a
+// header that fits passes, and so do files it does not recognise.
+TEST(MeshHeader, PlyStlOffCounts) {
+  TempDir dir;
+  const auto refused = [&](const std::string& name, const std::string& bytes, std::size_t limit) {
+    const std::string path = dir.file(name);
+    write_file(path, bytes);
+    try {
+      check_mesh_header(path, limit);
+    } catch (const MeshTooLargeError& e) {
+      return "too large: " + std::string(e.what()).substr(path.size() + 4);
+    } catch (const MeshError& e) {
+      return std::string(e.what()).substr(path.size() + 4);
+    }
+    return std::string("passed");
+  };
+  const std::string off = "OFF\n3 1 0\n0 0 0\n1 0 0\n0 1 0\n3 0 1 2\n";
+  EXPECT_EQ(refused("a.off", off, 10), "passed");
+  EXPECT_EQ(refused("b.off", "COFF # a comment\n300 1 0\n0 0 0\n", 10),
+            "cannot be read as a mesh: its OFF header announces 300 vertices and 1 faces, more than its 31 bytes "
+            "can hold (the file is truncated or corrupt)");
+  EXPECT_EQ(refused("c.off", off, 0), "too large: has 1 faces in its OFF header, more than the limit of 0 triangles");
+  EXPECT_EQ(refused("d.off", "OFF\n3 -1 0\n", 10),
+            "cannot be read as a mesh: its OFF header gives the face count \"-1\", not a whole number");
+  EXPECT_EQ(refused("e.off", "OFF\n1e400 1 0\n", 10),
+            "cannot be read as a mesh: its OFF header gives the vertex count \"1e400\", not a whole number");
+  EXPECT_EQ(refused("f.off", "OFF\n", 10), "cannot be read as a mesh: its OFF header has no vertex and face counts");
+  EXPECT_EQ(refused("g.off", "OFF BINARY\n\x01\x02", 10), "passed");  // assimp's to refuse
+  EXPECT_EQ(refused("h.txt", "OFFICE 1e9 1e9\n", 10), "passed");         // not an OFF header
+  EXPECT_EQ(refused("a.ply", "ply\nformat ascii 1.0\nelement vertex 3\nelement face 1e9\nend_header\n", 2000000000),
+            "cannot be read as a mesh: its PLY header announces 1e9 face elements, more than its 66 bytes can hold "
+            "(the file is truncated or corrupt)");
+  EXPECT_EQ(refused("b.ply", "ply\nformat ascii 1.0\nelement face 0.5\nend_header\n", 10),
+            "cannot be read as a mesh: its PLY header gives element face the count \"0.5\", not a whole number");
+  std::string stl(84, '\0');
+  stl[80] = 7;  // 7 triangles announced, none there
+  EXPECT_EQ(refused("a.stl", stl, 100),
+            "cannot be read as a mesh: its binary STL header announces 7 triangles, more than its 84 bytes hold (the file is truncated)");
+  EXPECT_EQ(refused("b.stl", stl, 5),
+            "too large: has 7 triangles, more than the limit of 5; raise max_triangles or simplify the mesh");
+}
+
 TEST(LoadMeshErrors, LinesOnlyObj) {
   TempDir dir;
   const std::string path = dir.file("lines.obj");
